@@ -1,0 +1,69 @@
+"""The graph's vocabulary: node, topic, service and frame names, and message types."""
+
+from __future__ import annotations
+
+from typing import Final
+
+# Node names. The demo runs one physics node per model, each in its own namespace.
+PHYSICS_NODE: Final = 'physics_node'
+SCENARIO_NODE: Final = 'scenario_node'
+RECORDER_NODE: Final = 'recorder_node'
+MODEL_NAMESPACES: Final = ('/equivalent', '/two_body')
+
+# Topics are relative, so `--ros-args -r __ns:=/two_body` moves them with the node.
+WRENCH_TOPIC: Final = 'dock/wrench'
+STATE_TOPIC: Final = 'dock/state'
+STATUS_TOPIC: Final = 'dock/status'
+SCENARIO_TOPIC: Final = 'dock/scenario'
+CLOCK_TOPIC: Final = '/clock'
+
+# Services are private to the physics node (`~/start` is `<ns>/physics_node/start`).
+START_SERVICE: Final = '~/start'
+RESET_SERVICE: Final = '~/reset'
+
+# Message types, as rosbag2 and `ros2 topic info` spell them.
+WRENCH_TYPE: Final = 'geometry_msgs/msg/WrenchStamped'
+STATE_TYPE: Final = 'nav_msgs/msg/Odometry'
+STATUS_TYPE: Final = 'diagnostic_msgs/msg/DiagnosticStatus'
+SCENARIO_TYPE: Final = 'std_msgs/msg/String'
+CLOCK_TYPE: Final = 'rosgraph_msgs/msg/Clock'
+
+TOPIC_TYPES: Final = {
+    WRENCH_TOPIC: WRENCH_TYPE,
+    STATE_TOPIC: STATE_TYPE,
+    STATUS_TOPIC: STATUS_TYPE,
+    SCENARIO_TOPIC: SCENARIO_TYPE,
+    CLOCK_TOPIC: CLOCK_TYPE,
+}
+
+# Frames (REP-103: x forward along the docking axis, right-handed, SI units).
+# dock_world: inertial; x points from the chaser towards the target along the docking axis.
+WORLD_FRAME: Final = 'dock_world'
+# target_port: fixed to the target (the platform in the equivalent model), origin at the design
+# centre of the docking ring's mating plane, axes parallel to dock_world at t = 0. The docking
+# wrench is the load the chaser puts on the target's ring, expressed here, taken about this origin.
+PORT_FRAME: Final = 'target_port'
+# chaser: the moving body's centre of mass (the chaser, or the equivalent body m_d).
+CHASER_FRAME: Final = 'chaser'
+
+# Phases of one docking run, as published in dock/status.
+PHASE_IDLE: Final = 'idle'
+PHASE_APPROACH: Final = 'approach'
+PHASE_CONTACT: Final = 'contact'
+PHASE_CAPTURED: Final = 'captured'
+PHASE_SETTLED: Final = 'settled'
+PHASE_FAILED: Final = 'failed'
+PHASES: Final = (PHASE_IDLE, PHASE_APPROACH, PHASE_CONTACT, PHASE_CAPTURED, PHASE_SETTLED,
+                 PHASE_FAILED)
+TERMINAL_PHASES: Final = (PHASE_SETTLED, PHASE_FAILED)
+
+# Keys of the DiagnosticStatus values on dock/status.
+STATUS_KEY_PHASE: Final = 'phase'
+STATUS_KEY_SIM_TIME: Final = 'sim_time_s'
+STATUS_KEY_PEAK_FORCE: Final = 'peak_force_n'
+STATUS_KEY_DISSIPATED: Final = 'dissipated_energy_j'
+STATUS_KEY_EXPECTED: Final = 'expected_dissipated_energy_j'
+STATUS_KEY_MODEL: Final = 'model'
+STATUS_KEY_RUN: Final = 'run'
+STATUS_KEY_REASON: Final = 'reason'
+STATUS_KEY_PUBLISHED: Final = 'wrench_published'

@@ -1,0 +1,319 @@
+"""Parameter specs: name, type, default, unit, range and meaning, written once for the graph."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from enum import Enum
+from typing import Union
+
+from dock_interfaces_py.errors import ParameterValueError
+
+Value = Union[bool, int, float, str, tuple[float, ...], tuple[str, ...]]
+
+
+class ParamType(Enum):
+    """The ROS parameter types dock_sim uses."""
+
+    BOOL = 'bool'
+    INTEGER = 'integer'
+    DOUBLE = 'double'
+    STRING = 'string'
+    DOUBLE_ARRAY = 'double_array'
+    STRING_ARRAY = 'string_array'
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: what it means, its unit and what values it accepts.
+
+    Ranges are inclusive at both ends, like rcl_interfaces FloatingPointRange.
+    For arrays, the range applies to every element and `length` fixes the size.
+    """
+
+    name: str
+    type: ParamType
+    default: Value
+    description: str
+    unit: str = ''
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] = ()
+    length: int | None = None
+    read_only: bool = False
+
+    def allowed(self) -> str:
+        """Describe the accepted values in words, for error messages and docs."""
+        if self.choices:
+            return 'one of ' + ', '.join(self.choices)
+        kind = {
+            ParamType.BOOL: 'true or false',
+            ParamType.INTEGER: 'an integer',
+            ParamType.DOUBLE: 'a double',
+            ParamType.STRING: 'a string',
+            ParamType.DOUBLE_ARRAY: f'{self.length or "any number of"} doubles',
+            ParamType.STRING_ARRAY: 'a list of strings',
+        }[self.type]
+        if self.minimum is not None and self.maximum is not None:
+            unit = f' {self.unit}' if self.unit else ''
+            kind += f' in [{_num(self.minimum)}, {_num(self.maximum)}]{unit}'
+        return kind
+
+    def validate(self, value: object) -> Value:
+        """Check a value against this spec and return it in canonical form.
+
+        Types are strict, as in rclpy: an integer is not accepted for a double.
+
+        Raises:
+            ParameterValueError: naming the parameter, the value and the allowed range.
+        """
+        if self.type is ParamType.BOOL:
+            if isinstance(value, bool):
+                return value
+        elif self.type is ParamType.INTEGER:
+            if isinstance(value, int) and not isinstance(value, bool):
+                self._check_range(value, value)
+                return value
+        elif self.type is ParamType.DOUBLE:
+            if isinstance(value, float):
+                self._check_range(value, value)
+                return value
+        elif self.type is ParamType.STRING:
+            if isinstance(value, str):
+                if self.choices and value not in self.choices:
+                    raise self._error(value)
+                return value
+        elif self.type is ParamType.DOUBLE_ARRAY:
+            if isinstance(value, (list, tuple)) and all(
+                    isinstance(v, float) for v in value):
+                values = tuple(value)
+                if self.length is not None and len(values) != self.length:
+                    raise self._error(value)
+                for v in values:
+                    self._check_range(v, value)
+                return values
+        elif self.type is ParamType.STRING_ARRAY:
+            if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+                return tuple(value)
+        raise self._error(value)
+
+    def parse(self, text: str) -> Value:
+        """Parse a command-line string as this parameter's type, then validate it.
+
+        Raises:
+            ParameterValueError: if the text is not of this type or is out of range.
+        """
+        value: object
+        try:
+            if self.type is ParamType.BOOL:
+                lowered = text.strip().lower()
+                if lowered not in ('true', 'false'):
+                    raise ValueError(text)
+                value = lowered == 'true'
+            elif self.type is ParamType.INTEGER:
+                value = int(text)
+            elif self.type is ParamType.DOUBLE:
+                value = float(text)
+            elif self.type is ParamType.DOUBLE_ARRAY:
+                value = tuple(float(v) for v in text.strip('[] ').split(','))
+            elif self.type is ParamType.STRING_ARRAY:
+                value = tuple(v.strip() for v in text.strip('[] ').split(',') if v.strip())
+            else:
+                value = text
+        except ValueError:
+            raise self._error(text) from None
+        return self.validate(value)
+
+    def _check_range(self, number: float, shown: object) -> None:
+        if isinstance(number, float) and not math.isfinite(number):
+            raise self._error(shown)
+        if self.minimum is not None and number < self.minimum:
+            raise self._error(shown)
+        if self.maximum is not None and number > self.maximum:
+            raise self._error(shown)
+
+    def _error(self, value: object) -> ParameterValueError:
+        return ParameterValueError(
+            self.name, f'{value!r} ({_type_name(value)}) rejected; allowed: {self.allowed()}')
+
+
+def _num(x: float) -> str:
+    return f'{x:g}'
+
+
+def _type_name(value: object) -> str:
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, int):
+        return 'integer'
+    if isinstance(value, float):
+        return 'double'
+    if isinstance(value, str):
+        return 'string'
+    if isinstance(value, (list, tuple)):
+        return 'array'
+    return type(value).__name__
+
+
+def _double(name: str, default: float, unit: str, lo: float, hi: float, description: str,
+            read_only: bool = False) -> ParamSpec:
+    return ParamSpec(name, ParamType.DOUBLE, default, description, unit, lo, hi,
+                     read_only=read_only)
+
+
+# ---------------------------------------------------------------------------------------------
+# Core parameters: everything that defines one docking run. The CLI's `--set`, the config files
+# and the physics node all use these names. Sources of the defaults are in config/platform.yaml.
+# ---------------------------------------------------------------------------------------------
+CORE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('model', ParamType.STRING, 'equivalent',
+              'Which model runs: two_body (chaser and target both free, the paper\'s spaceship '
+              'collision model) or equivalent (one body of mass m1 m2/(m1+m2) at the relative '
+              'velocity against a fixed platform)',
+              choices=('equivalent', 'two_body'), read_only=True),
+    _double('chaser.mass', 8082.0, 'kg', 1.0, 1.0e6, 'Chaser (active spacecraft) mass m1'),
+    ParamSpec('chaser.inertia', ParamType.DOUBLE_ARRAY, (7920.0, 58500.0, 58500.0),
+              'Chaser principal moments of inertia about its centre of mass (roll, pitch, yaw)',
+              'kg*m^2', 1.0e-3, 1.0e9, length=3),
+    _double('chaser.port_offset', 4.0, 'm', 0.0, 50.0,
+            'Distance from the chaser centre of mass forward to its docking ring plane'),
+    _double('target.mass', 8000.0, 'kg', 1.0, 1.0e6,
+            'Target (passive spacecraft) mass m2, docking ring included'),
+    ParamSpec('target.inertia', ParamType.DOUBLE_ARRAY, (11200.0, 77700.0, 77700.0),
+              'Target principal moments of inertia about its centre of mass (roll, pitch, yaw)',
+              'kg*m^2', 1.0e-3, 1.0e9, length=3),
+    _double('target.port_offset', 5.0, 'm', 0.0, 50.0,
+            'Distance from the target centre of mass back to its docking ring plane'),
+    _double('target.velocity', 0.0, 'm/s', -2.0, 2.0,
+            'Target velocity v2 along the docking axis (two_body); the chaser moves at '
+            'v2 + relative_velocity'),
+    _double('relative_velocity', 0.4, 'm/s', 0.001, 2.0,
+            'Closing velocity v1 - v2 along the docking axis (TABLE II: 0.4)'),
+    _double('pitch_deg', 0.0, 'deg', -30.0, 30.0,
+            'Initial relative pitch of the chaser ring about the y axis (TABLE II: 0 or 10)'),
+    _double('yaw_deg', 0.0, 'deg', -30.0, 30.0,
+            'Initial relative yaw of the chaser ring about the z axis'),
+    _double('lateral_offset', 0.0, 'm', -0.5, 0.5,
+            'Initial lateral offset of the chaser ring centre along the y axis'),
+    _double('pitch_rate_deg_s', 0.0, 'deg/s', -10.0, 10.0,
+            'Initial relative pitch rate of the chaser'),
+    _double('yaw_rate_deg_s', 0.0, 'deg/s', -10.0, 10.0,
+            'Initial relative yaw rate of the chaser'),
+    _double('initial_gap', 0.01, 'm', 0.0, 1.0,
+            'Axial clearance between the rings at their closest point at t = 0'),
+    _double('duration', 15.0, 's', 0.001, 3600.0, 'Simulated time of one run'),
+    _double('time_step', 0.001, 's', 1.0e-5, 0.01,
+            'Physics time step; sim time advances by exactly this per step'),
+    ParamSpec('ring.polygons', ParamType.INTEGER, 300,
+              'Number of polygon sides approximating each docking ring for contact detection '
+              '(the paper: 300)', '', 3, 5000),
+    _double('ring.diameter', 1.2, 'm', 0.2, 5.0,
+            'Docking ring diameter (IDSS soft-capture ring: 1.2 m)'),
+    _double('ring.mass', 40.0, 'kg', 0.1, 1000.0,
+            'Mass of the target docking ring carried by the buffer legs'),
+    _double('ring.face_width', 0.12, 'm', 0.005, 1.0,
+            'Radial width of the target ring contact face'),
+    _double('buffer.stiffness', 1.5e4, 'N/m', 1.0, 1.0e9,
+            'Linear stiffness of each buffer leg spring (TABLE I: 1.5e4)'),
+    _double('buffer.damping', 2000.0, 'N*s/m', 0.0, 1.0e8,
+            'Linear damping of each buffer leg damper (TABLE I: 2000)'),
+    _double('buffer.preload', 0.0, 'N', -1.0e5, 1.0e5,
+            'Preload of each buffer leg, compressive positive (TABLE I: 0)'),
+    _double('legs.height', 0.4, 'm', 0.05, 5.0,
+            'Axial distance from the leg base joints to the ring joints at design length'),
+    _double('legs.base_radius', 0.8, 'm', 0.05, 5.0,
+            'Radius of the circle of leg base joints on the target'),
+    _double('legs.ring_half_angle_deg', 12.0, 'deg', 0.0, 59.0,
+            'Half the angle between the two ring joints of a leg pair'),
+    _double('legs.base_half_angle_deg', 12.0, 'deg', 0.0, 59.0,
+            'Half the angle between the two base joints of a leg pair'),
+    _double('contact.stiffness', 2.0e6, 'N/m', 1.0, 1.0e10,
+            'Ring-ring contact stiffness when the whole ring face bears, spread evenly over the '
+            'polygon vertices; after capture it is the latch stiffness'),
+    _double('contact.damping', 4000.0, 'N*s/m', 0.0, 1.0e9,
+            'Ring-ring contact damping when the whole ring face bears'),
+    _double('capture.tilt_tolerance_deg', 1.5, 'deg', 0.0, 30.0,
+            'Latches engage only when the ring faces are within this relative tilt'),
+    _double('capture.lateral_tolerance', 0.05, 'm', 0.0, 1.0,
+            'Latches engage only when the ring centres are within this lateral distance'),
+    _double('settle.force_fraction', 0.1, '', 1.0e-6, 1.0,
+            'Settled once |docking force| stays below this fraction of its peak'),
+    _double('settle.hold_time', 1.0, 's', 0.0, 100.0,
+            'How long the force must stay below the settle fraction'),
+    _double('divergence.energy_tolerance', 0.05, '', 1.0e-6, 10.0,
+            'Divergence if kinetic plus stored energy exceeds the initial energy by this '
+            'fraction of the energy to dissipate'),
+)
+
+# Physics-node parameters that only matter on the ROS graph.
+PHYSICS_NODE_PARAMS: tuple[ParamSpec, ...] = CORE_PARAMS + (
+    _double('publish_rate', 1000.0, 'Hz', 0.001, 1.0e5,
+            'Rate of dock/wrench and dock/state in sim time; its period must be a whole number '
+            'of time steps'),
+    _double('real_time_factor', 1.0, '', 0.0, 1000.0,
+            'Sim seconds per wall second; 0 runs as fast as the subscribers take messages'),
+    ParamSpec('publish_clock', ParamType.BOOL, False,
+              'Publish rosgraph_msgs/Clock on /clock (only one node of a graph should)'),
+)
+
+SCENARIO_NODE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('physics_nodes', ParamType.STRING_ARRAY,
+              ('/equivalent/physics_node', '/two_body/physics_node'),
+              'Fully qualified names of the physics nodes to drive'),
+    ParamSpec('scenario_names', ParamType.STRING_ARRAY, ('table2_case1', 'table2_case2'),
+              'Scenarios to run, in order; each is a parameter group <name>.<parameter>'),
+    _double('scenario_timeout', 120.0, 's', 0.1, 36000.0,
+            'Wall time a scenario may take before it counts as failed'),
+    _double('service_timeout', 10.0, 's', 0.1, 600.0,
+            'Wall time to wait for a physics node service'),
+)
+
+RECORDER_NODE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('output', ParamType.STRING, 'dock_bag', 'Directory of the bag to write',
+              read_only=True),
+    ParamSpec('storage', ParamType.STRING, 'mcap', 'rosbag2 storage plugin',
+              choices=('mcap', 'sqlite3'), read_only=True),
+    ParamSpec('topics', ParamType.STRING_ARRAY, (),
+              'Topics to record; empty records every dock topic of the graph', read_only=True),
+    _double('split_duration', 1.0, 's', 0.05, 3600.0,
+            'Close a bag split after this much wall time, so a crash loses at most this much',
+            read_only=True),
+    ParamSpec('overwrite', ParamType.BOOL, False,
+              'Replace an existing bag directory instead of refusing to start', read_only=True),
+)
+
+CORE_SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in CORE_PARAMS}
+
+# Parameters of the scenario groups in scenarios.yaml: the initial conditions that travel.
+SCENARIO_KEYS: tuple[str, ...] = (
+    'relative_velocity', 'pitch_deg', 'yaw_deg', 'lateral_offset', 'pitch_rate_deg_s',
+    'yaw_rate_deg_s', 'target.velocity', 'duration')
+
+
+def spec(name: str, specs: Mapping[str, ParamSpec] = CORE_SPECS) -> ParamSpec:
+    """Look up a spec by its ROS parameter name.
+
+    Raises:
+        ParameterValueError: for an unknown name.
+    """
+    try:
+        return specs[name]
+    except KeyError:
+        raise ParameterValueError(name, 'unknown parameter') from None
+
+
+def validate_all(values: Mapping[str, object],
+                 specs: Iterable[ParamSpec] = CORE_PARAMS) -> dict[str, Value]:
+    """Validate a mapping of overrides; unknown names are rejected.
+
+    Raises:
+        ParameterValueError: for the first bad name or value.
+    """
+    by_name = {s.name: s for s in specs}
+    return {name: spec(name, by_name).validate(value) for name, value in values.items()}
+
+
+def defaults(specs: Iterable[ParamSpec] = CORE_PARAMS) -> dict[str, Value]:
+    """Map every parameter name to its default."""
+    return {s.name: s.default for s in specs}

@@ -1,0 +1,50 @@
+"""`dock-sim`: the command line. Verbs live in dock_sim.verbs, one module each."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from dock_interfaces_py.errors import InterfaceError
+from dock_sim.core.errors import DockSimError
+
+# verb -> (module in dock_sim.verbs, one-line help). Modules load only when their verb runs.
+VERBS: dict[str, tuple[str, str]] = {
+    'simulate': ('simulate', 'run the headless physics core (no ROS graph)'),
+}
+
+EXIT_USAGE = 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='dock-sim', description='Spacecraft docking test-platform simulation (dock_sim).')
+    sub = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
+    for verb, (module, help_text) in VERBS.items():
+        verb_parser = sub.add_parser(verb, help=help_text, description=help_text)
+        importlib.import_module(f'dock_sim.verbs.{module}').add_arguments(verb_parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse, run the verb, and turn dock_sim errors into one line and exit code 2."""
+    args = build_parser().parse_args(argv)
+    module = importlib.import_module(f'dock_sim.verbs.{VERBS[args.verb][0]}')
+    try:
+        return int(module.run(args))
+    except (DockSimError, InterfaceError) as err:
+        print(f'dock-sim {args.verb}: error: {err}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+def simulate_main() -> int:
+    """`ros2 run dock_sim simulate ...`: the simulate verb on its own."""
+    return main(['simulate', *sys.argv[1:]])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

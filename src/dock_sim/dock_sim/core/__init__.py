@@ -1,0 +1,1 @@
+"""The headless physics core: pybullet and numpy, no rclpy."""

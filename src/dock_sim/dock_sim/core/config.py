@@ -1,0 +1,316 @@
+"""Typed, frozen run configuration, built once from the parameter specs and params files."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+
+import yaml
+
+from dock_interfaces_py import params as specs
+from dock_interfaces_py.errors import ParameterValueError
+from dock_sim.core.errors import ConfigError
+
+
+class Model(Enum):
+    """The paper's two dynamic models of the docking test."""
+
+    TWO_BODY = 'two_body'
+    EQUIVALENT = 'equivalent'
+
+
+@dataclass(frozen=True)
+class BodyConfig:
+    """A spacecraft: mass, principal inertia and where its docking ring sits."""
+
+    mass: float
+    inertia: tuple[float, float, float]
+    port_offset: float
+
+
+@dataclass(frozen=True)
+class RingConfig:
+    """The docking rings: polygon count (both sides), size and the target ring's mass."""
+
+    polygons: int
+    diameter: float
+    mass: float
+    face_width: float
+
+    @property
+    def radius(self) -> float:
+        return 0.5 * self.diameter
+
+
+@dataclass(frozen=True)
+class BufferConfig:
+    """One buffer leg's linear spring-damper (TABLE I); free length is the design length."""
+
+    stiffness: float
+    damping: float
+    preload: float
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """Where the six Stewart-arranged legs attach, on the target and on the ring."""
+
+    height: float
+    base_radius: float
+    ring_half_angle_deg: float
+    base_half_angle_deg: float
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Ring-ring contact, and latch once captured: totals for the whole ring face."""
+
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class CaptureConfig:
+    """The capture envelope: latches engage only inside it."""
+
+    tilt_tolerance_deg: float
+    lateral_tolerance: float
+
+
+@dataclass(frozen=True)
+class InitialConditions:
+    """The chaser's state relative to the target at t = 0 (TABLE II and beyond)."""
+
+    relative_velocity: float
+    target_velocity: float
+    pitch_deg: float
+    yaw_deg: float
+    lateral_offset: float
+    pitch_rate_deg_s: float
+    yaw_rate_deg_s: float
+    initial_gap: float
+
+
+@dataclass(frozen=True)
+class SettleConfig:
+    """When a captured run counts as settled."""
+
+    force_fraction: float
+    hold_time: float
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything one docking run needs; valid by construction (use `from_params`)."""
+
+    model: Model
+    chaser: BodyConfig
+    target: BodyConfig
+    ring: RingConfig
+    buffer: BufferConfig
+    legs: LegGeometry
+    contact: ContactConfig
+    capture: CaptureConfig
+    initial: InitialConditions
+    settle: SettleConfig
+    duration: float
+    time_step: float
+    energy_tolerance: float
+
+    @property
+    def steps(self) -> int:
+        """Number of physics steps in `duration` (sim time is steps * time_step)."""
+        return max(1, round(self.duration / self.time_step))
+
+    @classmethod
+    def from_params(cls, overrides: Mapping[str, object] | None = None) -> SimConfig:
+        """Build a config from ROS parameter names and values over the spec defaults.
+
+        Raises:
+            ParameterValueError: a name is unknown, or a value has the wrong type or range.
+        """
+        values = specs.defaults(specs.CORE_PARAMS)
+        values.update(specs.validate_all(overrides or {}))
+        _check_consistency(values)
+
+        def body(prefix: str) -> BodyConfig:
+            inertia = tuple(float(x) for x in values[f'{prefix}.inertia'])  # type: ignore[union-attr]
+            return BodyConfig(float(values[f'{prefix}.mass']),  # type: ignore[arg-type]
+                              (inertia[0], inertia[1], inertia[2]),
+                              float(values[f'{prefix}.port_offset']))  # type: ignore[arg-type]
+
+        def f(name: str) -> float:
+            return float(values[name])  # type: ignore[arg-type]
+
+        return cls(
+            model=Model(values['model']),
+            chaser=body('chaser'),
+            target=body('target'),
+            ring=RingConfig(int(values['ring.polygons']),  # type: ignore[arg-type]
+                            f('ring.diameter'), f('ring.mass'), f('ring.face_width')),
+            buffer=BufferConfig(f('buffer.stiffness'), f('buffer.damping'),
+                                f('buffer.preload')),
+            legs=LegGeometry(f('legs.height'), f('legs.base_radius'),
+                             f('legs.ring_half_angle_deg'), f('legs.base_half_angle_deg')),
+            contact=ContactConfig(f('contact.stiffness'), f('contact.damping')),
+            capture=CaptureConfig(f('capture.tilt_tolerance_deg'),
+                                  f('capture.lateral_tolerance')),
+            initial=InitialConditions(
+                relative_velocity=f('relative_velocity'), target_velocity=f('target.velocity'),
+                pitch_deg=f('pitch_deg'), yaw_deg=f('yaw_deg'),
+                lateral_offset=f('lateral_offset'), pitch_rate_deg_s=f('pitch_rate_deg_s'),
+                yaw_rate_deg_s=f('yaw_rate_deg_s'), initial_gap=f('initial_gap')),
+            settle=SettleConfig(f('settle.force_fraction'), f('settle.hold_time')),
+            duration=f('duration'),
+            time_step=f('time_step'),
+            energy_tolerance=f('divergence.energy_tolerance'),
+        )
+
+    def to_params(self) -> dict[str, specs.Value]:
+        """The ROS parameter names and values that rebuild this config."""
+        return {
+            'model': self.model.value,
+            'chaser.mass': self.chaser.mass, 'chaser.inertia': self.chaser.inertia,
+            'chaser.port_offset': self.chaser.port_offset,
+            'target.mass': self.target.mass, 'target.inertia': self.target.inertia,
+            'target.port_offset': self.target.port_offset,
+            'target.velocity': self.initial.target_velocity,
+            'relative_velocity': self.initial.relative_velocity,
+            'pitch_deg': self.initial.pitch_deg, 'yaw_deg': self.initial.yaw_deg,
+            'lateral_offset': self.initial.lateral_offset,
+            'pitch_rate_deg_s': self.initial.pitch_rate_deg_s,
+            'yaw_rate_deg_s': self.initial.yaw_rate_deg_s,
+            'initial_gap': self.initial.initial_gap,
+            'duration': self.duration, 'time_step': self.time_step,
+            'ring.polygons': self.ring.polygons, 'ring.diameter': self.ring.diameter,
+            'ring.mass': self.ring.mass, 'ring.face_width': self.ring.face_width,
+            'buffer.stiffness': self.buffer.stiffness, 'buffer.damping': self.buffer.damping,
+            'buffer.preload': self.buffer.preload,
+            'legs.height': self.legs.height, 'legs.base_radius': self.legs.base_radius,
+            'legs.ring_half_angle_deg': self.legs.ring_half_angle_deg,
+            'legs.base_half_angle_deg': self.legs.base_half_angle_deg,
+            'contact.stiffness': self.contact.stiffness,
+            'contact.damping': self.contact.damping,
+            'capture.tilt_tolerance_deg': self.capture.tilt_tolerance_deg,
+            'capture.lateral_tolerance': self.capture.lateral_tolerance,
+            'settle.force_fraction': self.settle.force_fraction,
+            'settle.hold_time': self.settle.hold_time,
+            'divergence.energy_tolerance': self.energy_tolerance,
+        }
+
+    def replace(self, **overrides: object) -> SimConfig:
+        """A copy with some ROS-named parameters changed (`replace(**{'pitch_deg': 10.0})`)."""
+        values: dict[str, object] = dict(self.to_params())
+        values.update(overrides)
+        return SimConfig.from_params(values)
+
+
+def _check_consistency(values: Mapping[str, object]) -> None:
+    """Checks that span several parameters; each names the parameter it rejects."""
+    ring_mass = float(values['ring.mass'])  # type: ignore[arg-type]
+    target_mass = float(values['target.mass'])  # type: ignore[arg-type]
+    if ring_mass >= 0.5 * target_mass:
+        raise ParameterValueError(
+            'ring.mass', f'{ring_mass!r} rejected; allowed: below half of target.mass '
+            f'({0.5 * target_mass:g} kg), since target.mass includes the ring')
+    radius = 0.5 * float(values['ring.diameter'])  # type: ignore[arg-type]
+    width = float(values['ring.face_width'])  # type: ignore[arg-type]
+    if width >= radius:
+        raise ParameterValueError(
+            'ring.face_width', f'{width!r} rejected; allowed: below the ring radius '
+            f'({radius:g} m)')
+    step = float(values['time_step'])  # type: ignore[arg-type]
+    duration = float(values['duration'])  # type: ignore[arg-type]
+    if duration < step:
+        raise ParameterValueError(
+            'duration', f'{duration!r} rejected; allowed: at least time_step ({step:g} s)')
+
+
+# ---------------------------------------------------------------------------------------------
+# ROS 2 params files (`<node>: ros__parameters: ...`), read the way rcl reads them.
+# ---------------------------------------------------------------------------------------------
+
+def default_config_dir() -> Path:
+    """The config directory: the installed share/dock_sim/config, or the source tree's."""
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        for candidate in (parent / 'share' / 'dock_sim' / 'config', parent / 'config'):
+            if (candidate / 'platform.yaml').is_file():
+                return candidate
+    raise ConfigError('cannot find config/platform.yaml next to the dock_sim package')
+
+
+def flatten(tree: Mapping[str, object], prefix: str = '') -> dict[str, object]:
+    """Nested YAML maps become dotted ROS parameter names, as rcl's params parser does."""
+    flat: dict[str, object] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, f'{name}.'))
+        else:
+            flat[name] = tuple(value) if isinstance(value, list) else value
+    return flat
+
+
+def load_params_file(path: Path, node_name: str) -> dict[str, object]:
+    """Read the parameters a node named `node_name` takes from a ROS 2 params file.
+
+    Sections apply if their key is `/**`, the node name, or a fully qualified name ending in
+    it (`/two_body/physics_node`), as with `--ros-args --params-file`.
+
+    Raises:
+        ConfigError: the file is missing, is not YAML, or is not in the params-file form.
+    """
+    try:
+        text = Path(path).read_text(encoding='utf-8')
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read params file ({err.strerror})') from None
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise ConfigError(f'{path}: not valid YAML{where}') from None
+    if tree is None:
+        return {}
+    if not isinstance(tree, Mapping):
+        raise ConfigError(f'{path}: expected "<node>: ros__parameters:" at the top level')
+    merged: dict[str, object] = {}
+    for key, section in tree.items():
+        if not isinstance(section, Mapping) or 'ros__parameters' not in section:
+            raise ConfigError(f'{path}: section {key!r} has no ros__parameters')
+        name = str(key)
+        if name == '/**' or name.lstrip('/').split('/')[-1] == node_name:
+            body = section['ros__parameters']
+            if not isinstance(body, Mapping):
+                raise ConfigError(f'{path}: {key}.ros__parameters is not a map')
+            merged.update(flatten(body))
+    return merged
+
+
+def load_sim_config(params_files: list[Path] | None = None,
+                    overrides: Mapping[str, object] | None = None,
+                    node_name: str = 'physics_node') -> SimConfig:
+    """Build a SimConfig from params files (default: config/platform.yaml) and overrides.
+
+    Raises:
+        ConfigError: a file cannot be used.
+        ParameterValueError: a name or value is bad; the message names it and its range.
+    """
+    files = params_files if params_files else [default_config_dir() / 'platform.yaml']
+    values: dict[str, object] = {}
+    for path in files:
+        values.update(load_params_file(path, node_name))
+    node_only = {s.name for s in specs.PHYSICS_NODE_PARAMS} - set(specs.CORE_SPECS)
+    values = {k: v for k, v in values.items() if k not in node_only}
+    values.update(overrides or {})
+    return SimConfig.from_params(values)
+
+
+def is_finite_number(value: object) -> bool:
+    """True for a finite int or float (not bool)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))

@@ -1,0 +1,116 @@
+"""Docking ring polygons and the six-leg Stewart layout, in body frames (x = docking axis)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_sim.core.config import LegGeometry, RingConfig
+
+Array = NDArray[np.float64]
+
+
+def ring_vertices(polygons: int, radius: float, axial: float = 0.0) -> Array:
+    """Vertices of the N-gon approximating a docking ring of `radius` in the plane x = axial.
+
+    The paper's ADAMS model detects ring contact on 300 polygons; the polygon's vertices are
+    where dock_sim detects contact, so N sets how finely the ring's curvature is resolved.
+    Returns an (N, 3) array.
+    """
+    angles = np.arange(polygons) * (2.0 * math.pi / polygons)
+    return np.column_stack((np.full(polygons, axial), radius * np.cos(angles),
+                            radius * np.sin(angles)))
+
+
+def polygon_radius(polygons: int, vertex_radius: float, angles: Array) -> Array:
+    """Distance from the centre to the N-gon's edge along each direction in `angles` (rad).
+
+    Equals `vertex_radius` at a vertex and the apothem `vertex_radius cos(pi/N)` mid-edge.
+    """
+    sector = 2.0 * math.pi / polygons
+    local = np.mod(angles, sector) - 0.5 * sector
+    return vertex_radius * math.cos(0.5 * sector) / np.cos(local)
+
+
+def latch_indices(polygons: int) -> tuple[int, int, int]:
+    """Indices of the ring vertices nearest the three latches, at 0, 120 and 240 degrees."""
+    return (0, round(polygons / 3) % polygons, round(2 * polygons / 3) % polygons)
+
+
+def leg_joint_angles(legs: LegGeometry) -> tuple[Array, Array]:
+    """Angles (rad) of the ring joint and base joint of each of the six legs.
+
+    The classic 6-6 Stewart layout: ring joints in pairs around 0, 120 and 240 degrees, base
+    joints in pairs around 60, 180 and 300 degrees; each leg runs from a ring joint to the
+    nearer base joint of the neighbouring base pair, so the legs form three crossed V's and
+    the ring is held in all six degrees of freedom.
+    """
+    a_r = math.radians(legs.ring_half_angle_deg)
+    a_b = math.radians(legs.base_half_angle_deg)
+    ring, base = [], []
+    for k in range(3):
+        centre = math.radians(120.0 * k)
+        ring += [centre + a_r, centre + math.radians(120.0) - a_r]
+        base_centre = centre + math.radians(60.0)
+        base += [base_centre - a_b, base_centre + a_b]
+    return np.array(ring), np.array(base)
+
+
+def leg_joints(legs: LegGeometry, ring: RingConfig) -> tuple[Array, Array]:
+    """Ring-side and base-side joint positions of the six legs, in the port frame.
+
+    The ring joints lie on the ring (x = 0, radius = ring radius); the base joints lie on the
+    target at x = +height (behind the ring) on a circle of `base_radius`. Returns two (6, 3)
+    arrays.
+    """
+    ring_angles, base_angles = leg_joint_angles(legs)
+    ring_joints = np.column_stack((np.zeros(6), ring.radius * np.cos(ring_angles),
+                                   ring.radius * np.sin(ring_angles)))
+    base_joints = np.column_stack((np.full(6, legs.height),
+                                   legs.base_radius * np.cos(base_angles),
+                                   legs.base_radius * np.sin(base_angles)))
+    return ring_joints, base_joints
+
+
+def buffer_stiffness_matrix(legs: LegGeometry, ring: RingConfig, leg_stiffness: float) -> Array:
+    """6x6 stiffness of the ring on its legs at the design pose, about the ring centre.
+
+    K = sum_j k [u_j; r_j x u_j][u_j; r_j x u_j]^T with u_j the unit leg axis; it is full rank
+    exactly when the leg layout holds the ring in all six degrees of freedom.
+    """
+    ring_joints, base_joints = leg_joints(legs, ring)
+    k = np.zeros((6, 6))
+    for r, b in zip(ring_joints, base_joints):
+        u = (r - b) / np.linalg.norm(r - b)
+        g = np.concatenate((u, np.cross(r, u)))
+        k += leg_stiffness * np.outer(g, g)
+    return k
+
+
+def rotation_yz(pitch: float, yaw: float) -> Array:
+    """Rotation matrix R = Rz(yaw) Ry(pitch), angles in radians."""
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rz @ ry
+
+
+def matrix_to_quaternion(m: Array) -> tuple[float, float, float, float]:
+    """Rotation matrix to a unit quaternion (x, y, z, w), pybullet's order."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        return ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s,
+                0.25 * s)
+    i = int(np.argmax(np.diag(m)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+    q = [0.0, 0.0, 0.0, 0.0]
+    q[i] = 0.25 * s
+    q[j] = (m[j, i] + m[i, j]) / s
+    q[k] = (m[k, i] + m[i, k]) / s
+    q[3] = (m[k, j] - m[j, k]) / s
+    return (q[0], q[1], q[2], q[3])

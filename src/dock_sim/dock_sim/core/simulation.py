@@ -1,0 +1,320 @@
+"""One docking run: stepping, phases, energy bookkeeping and divergence checks."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from dock_interfaces_py import names
+from dock_sim.core import equations
+from dock_sim.core.config import Model, SimConfig
+from dock_sim.core.errors import DivergenceError
+from dock_sim.core.geometry import Array
+from dock_sim.core.platform import BodyState, DockingPlatform
+
+
+class Energy(NamedTuple):
+    """Energy bookkeeping at one instant, J."""
+
+    kinetic: float
+    stored: float       # buffer legs plus ring contact / latch springs
+    dissipated: float   # integrated damper power since t = 0
+
+
+class Sample(NamedTuple):
+    """Everything one step yields. Forces are in target_port axes, SI units (REP-103).
+
+    `force`/`torque` are the docking wrench: the load the chaser puts on the target's docking
+    ring, taken about the target port origin. Leg forces are compressive positive; strokes are
+    length minus design length (negative when compressed).
+    """
+
+    time: float
+    phase: str
+    force: Array
+    torque: Array
+    leg_force: Array
+    leg_stroke: Array
+    chaser: BodyState
+    ring: BodyState
+    target: BodyState
+    energy: Energy
+
+
+@dataclass
+class Series:
+    """Per-step time histories of one run, as numpy arrays."""
+
+    time: Array
+    force: Array          # (n, 3)
+    torque: Array         # (n, 3)
+    leg_force: Array      # (n, 6)
+    leg_stroke: Array     # (n, 6)
+    chaser_position: Array  # (n, 3)
+    chaser_velocity: Array  # (n, 3)
+
+
+@dataclass
+class RunResult:
+    """Summary of one run; `to_json` gives the `dock-sim simulate --json` object."""
+
+    config: SimConfig
+    phase: str
+    reason: str
+    captured: bool
+    settled: bool
+    capture_time: float | None
+    settle_time: float | None
+    peak_force: float
+    peak_force_time: float
+    dissipated_energy: float
+    expected_dissipated_energy: float
+    kinetic_energy_initial: float
+    kinetic_energy_final: float
+    momentum_initial: float
+    momentum_final: float
+    final_relative_speed: float
+    common_velocity: float | None
+    steps: int
+    wall_time: float
+    series: Series | None = field(default=None, repr=False)
+
+    def to_json(self) -> dict[str, object]:
+        cfg = self.config
+        m1, m2 = cfg.chaser.mass, cfg.target.mass
+        v2 = cfg.initial.target_velocity
+        v1 = v2 + cfg.initial.relative_velocity
+        return {
+            'model': cfg.model.value,
+            'chaser_mass_kg': m1,
+            'target_mass_kg': m2,
+            'equivalent_mass_kg': equations.equivalent_mass(m1, m2),
+            'relative_velocity_mps': cfg.initial.relative_velocity,
+            'target_velocity_mps': v2,
+            'pitch_deg': cfg.initial.pitch_deg,
+            'yaw_deg': cfg.initial.yaw_deg,
+            'lateral_offset_m': cfg.initial.lateral_offset,
+            'duration_s': cfg.duration,
+            'time_step_s': cfg.time_step,
+            'ring_polygons': cfg.ring.polygons,
+            'phase': self.phase,
+            'reason': self.reason,
+            'captured': self.captured,
+            'settled': self.settled,
+            'capture_time_s': self.capture_time,
+            'settle_time_s': self.settle_time,
+            'peak_force_n': self.peak_force,
+            'peak_force_time_s': self.peak_force_time,
+            'dissipated_energy_j': self.dissipated_energy,
+            'expected_dissipated_energy_j': self.expected_dissipated_energy,
+            'kinetic_energy_initial_j': self.kinetic_energy_initial,
+            'kinetic_energy_final_j': self.kinetic_energy_final,
+            'momentum_initial_kgmps': self.momentum_initial,
+            'momentum_final_kgmps': self.momentum_final,
+            'final_relative_speed_mps': self.final_relative_speed,
+            'common_velocity_mps': self.common_velocity,
+            'expected_common_velocity_mps': equations.common_velocity(m1, v1, m2, v2),
+            'steps': self.steps,
+            'wall_time_s': self.wall_time,
+        }
+
+
+class Simulation:
+    """Steps one docking run on its own DockingPlatform.
+
+    Sim time is exactly `step_index * time_step`; nothing here reads the wall clock except to
+    report cost. The same config always gives the same series.
+    """
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.platform = DockingPlatform(config)
+        self.step_index = 0
+        self.phase = names.PHASE_APPROACH
+        self.reason = ''
+        self.capture_time: float | None = None
+        self.settle_time: float | None = None
+        self.peak_force = 0.0
+        self.peak_force_time = 0.0
+        self._dissipated = 0.0
+        self._quiet_since: float | None = None
+        states = self.platform.states()
+        self.initial_energy = self.platform.kinetic_energy(states)
+        self.initial_momentum = self.platform.momentum(states)
+        self.expected_dissipated_energy = self.platform.layout.expected_dissipated_energy
+        self._energy_slack = config.energy_tolerance * max(self.expected_dissipated_energy,
+                                                           1e-12)
+        self._last: Sample | None = None
+
+    @property
+    def time(self) -> float:
+        return self.step_index * self.config.time_step
+
+    @property
+    def done(self) -> bool:
+        return self.step_index >= self.config.steps or self.phase == names.PHASE_FAILED
+
+    def close(self) -> None:
+        self.platform.close()
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def step(self) -> Sample:
+        """Evaluate the loads at the current state, record them, and advance one step.
+
+        Returns the sample at time `t` (before the step).
+
+        Raises:
+            DivergenceError: a non-finite value or energy growth beyond the tolerance.
+        """
+        platform = self.platform
+        t = self.time
+        chaser, ring, target = platform.states()
+        loads, *forces = platform.loads(chaser, ring, target)
+
+        kinetic = platform.kinetic_energy((chaser, ring, target))
+        energy = Energy(kinetic, loads.stored_energy, self._dissipated)
+        total = kinetic + loads.stored_energy
+        if not (math.isfinite(total) and np.all(np.isfinite(loads.force))
+                and np.all(np.isfinite(loads.torque))):
+            raise DivergenceError(t, 'non-finite state or load')
+        if total > self.initial_energy + self._energy_slack:
+            raise DivergenceError(
+                t, f'energy grew to {total:.6g} J from {self.initial_energy:.6g} J; reduce '
+                   f'time_step or contact.stiffness')
+
+        rotation = target.rotation
+        force = rotation.T @ loads.force
+        torque = rotation.T @ loads.torque
+        magnitude = float(np.linalg.norm(force))
+        if magnitude > self.peak_force:
+            self.peak_force = magnitude
+            self.peak_force_time = t
+        self._update_phase(t, chaser, ring, loads.contact_vertices, magnitude)
+
+        sample = Sample(t, self.phase, force, torque, loads.leg_force, loads.leg_stroke,
+                        chaser, ring, target, energy)
+        self._last = sample
+        platform.apply_and_step((chaser, ring, target), tuple(forces))  # type: ignore[arg-type]
+        self._dissipated += loads.dissipation_rate * self.config.time_step
+        self.step_index += 1
+        if self.step_index >= self.config.steps:
+            self._finish()
+        return sample
+
+    def _update_phase(self, t: float, chaser: BodyState, ring: BodyState, bearing: int,
+                      force: float) -> None:
+        platform = self.platform
+        if not platform.latched:
+            if bearing and self.phase == names.PHASE_APPROACH:
+                self.phase = names.PHASE_CONTACT
+            if bearing and platform.latch_points_bearing(chaser, ring):
+                tilt, offset = platform.relative_tilt_and_offset(chaser, ring)
+                cap = self.config.capture
+                if (tilt <= math.radians(cap.tilt_tolerance_deg)
+                        and offset <= cap.lateral_tolerance):
+                    platform.engage_latches(chaser, ring)
+                    self.phase = names.PHASE_CAPTURED
+                    self.capture_time = t
+            return
+        if self.phase in (names.PHASE_CAPTURED, names.PHASE_SETTLED):
+            settle = self.config.settle
+            if force <= settle.force_fraction * self.peak_force:
+                if self._quiet_since is None:
+                    self._quiet_since = t
+                if t - self._quiet_since >= settle.hold_time and self.settle_time is None:
+                    self.settle_time = self._quiet_since
+                    self.phase = names.PHASE_SETTLED
+            else:
+                self._quiet_since = None
+                self.settle_time = None
+                self.phase = names.PHASE_CAPTURED
+
+    def _finish(self) -> None:
+        if self.phase == names.PHASE_SETTLED:
+            return
+        if self.capture_time is None:
+            self.reason = ('no capture: the rings never met inside the capture envelope'
+                           if self.phase == names.PHASE_CONTACT
+                           else 'no contact within duration')
+        else:
+            self.reason = 'captured but not settled within duration'
+        self.phase = names.PHASE_FAILED
+
+    def fail(self, reason: str) -> None:
+        """Mark the run failed (after a DivergenceError, say); it steps no further."""
+        self.phase = names.PHASE_FAILED
+        self.reason = reason
+
+    def energy(self) -> Energy:
+        """Bookkeeping at the current state (after the last step)."""
+        states = self.platform.states()
+        loads = self.platform.loads(*states)[0]
+        return Energy(self.platform.kinetic_energy(states), loads.stored_energy,
+                      self._dissipated)
+
+    def relative_speed(self) -> float:
+        """|v_chaser - v_target| now (the target is at rest in the equivalent model)."""
+        chaser, _, target = self.platform.states()
+        return float(np.linalg.norm(chaser.velocity - target.velocity))
+
+    def result(self, wall_time: float, series: Series | None = None) -> RunResult:
+        """Summarise the run so far."""
+        states = self.platform.states()
+        energy = self.energy()
+        momentum = float(self.platform.momentum(states)[0])
+        common = (float(states[0].velocity[0]) if self.config.model is Model.TWO_BODY
+                  else None)
+        return RunResult(
+            config=self.config, phase=self.phase, reason=self.reason,
+            captured=self.capture_time is not None,
+            settled=self.phase == names.PHASE_SETTLED,
+            capture_time=self.capture_time, settle_time=self.settle_time,
+            peak_force=self.peak_force, peak_force_time=self.peak_force_time,
+            dissipated_energy=energy.dissipated,
+            expected_dissipated_energy=self.expected_dissipated_energy,
+            kinetic_energy_initial=self.initial_energy, kinetic_energy_final=energy.kinetic,
+            momentum_initial=float(self.initial_momentum[0]), momentum_final=momentum,
+            final_relative_speed=self.relative_speed(), common_velocity=common,
+            steps=self.step_index, wall_time=wall_time, series=series)
+
+
+def run(config: SimConfig, keep_series: bool = True) -> RunResult:
+    """Run one docking test to its duration and summarise it.
+
+    A divergence ends the run as failed, with the reason; no non-finite value is returned.
+    """
+    steps = config.steps
+    series = None
+    if keep_series:
+        series = Series(np.zeros(steps), np.zeros((steps, 3)), np.zeros((steps, 3)),
+                        np.zeros((steps, 6)), np.zeros((steps, 6)), np.zeros((steps, 3)),
+                        np.zeros((steps, 3)))
+    start = time.perf_counter()
+    with Simulation(config) as sim:
+        try:
+            while not sim.done:
+                i = sim.step_index
+                sample = sim.step()
+                if series is not None:
+                    series.time[i] = sample.time
+                    series.force[i] = sample.force
+                    series.torque[i] = sample.torque
+                    series.leg_force[i] = sample.leg_force
+                    series.leg_stroke[i] = sample.leg_stroke
+                    series.chaser_position[i] = sample.chaser.position
+                    series.chaser_velocity[i] = sample.chaser.velocity
+        except DivergenceError as err:
+            sim.fail(str(err))
+        if series is not None and sim.step_index < steps:
+            n = sim.step_index
+            series = Series(*(getattr(series, f)[:n] for f in series.__dataclass_fields__))
+        return sim.result(time.perf_counter() - start, series)

@@ -1,0 +1,140 @@
+"""`dock-sim simulate`: one headless run, or every scenario of a scenarios file."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import difflib
+import io
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from dock_interfaces_py import params as specs
+from dock_interfaces_py.errors import ParameterValueError
+from dock_sim.core.config import SimConfig, load_sim_config
+from dock_sim.core.scenarios import load_scenarios
+from dock_sim.core import simulation
+from dock_sim.core.simulation import RunResult
+
+SERIES_HEADER = ('t', 'force_x', 'force_y', 'force_z', 'torque_x', 'torque_y', 'torque_z')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--params', type=Path, action='append', metavar='FILE',
+                        help='ROS 2 params file (repeatable; default config/platform.yaml)')
+    parser.add_argument('--model', choices=('equivalent', 'two_body'),
+                        help='model to run (default: the params file\'s; with --scenarios, '
+                             'both)')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        help='override a parameter by its ROS name, e.g. pitch_deg=10.0')
+    parser.add_argument('--scenarios', type=Path, nargs='?', const=Path('-'), metavar='FILE',
+                        help='run every scenario of a scenario_node params file '
+                             '(default config/scenarios.yaml: TABLE II)')
+    parser.add_argument('--json', metavar='PATH|-',
+                        help='write the run summary as JSON (a list with --scenarios)')
+    parser.add_argument('--series', type=Path, metavar='PATH.csv',
+                        help='write the docking wrench per step as CSV (single run only)')
+
+
+def parse_overrides(items: list[str]) -> dict[str, specs.Value]:
+    """Turn NAME=VALUE strings into typed values, by the specs.
+
+    Raises:
+        ParameterValueError: unknown name, or a value of the wrong type or range.
+    """
+    values: dict[str, specs.Value] = {}
+    for item in items:
+        name, sep, text = item.partition('=')
+        name = name.strip()
+        if not sep:
+            raise ParameterValueError(name, 'expected NAME=VALUE')
+        if name not in specs.CORE_SPECS:
+            close = difflib.get_close_matches(name, specs.CORE_SPECS, n=1)
+            hint = f'; did you mean {close[0]}?' if close else ''
+            raise ParameterValueError(name, f'unknown parameter{hint}')
+        values[name] = specs.CORE_SPECS[name].parse(text)
+    return values
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = parse_overrides(args.set)
+    if args.model:
+        overrides['model'] = args.model
+    base = load_sim_config(args.params, overrides)
+    if args.scenarios is None:
+        jobs = [('', base)]
+    else:
+        if args.series:
+            raise ParameterValueError('--series', 'writes a single run; drop --scenarios')
+        path = None if str(args.scenarios) == '-' else args.scenarios
+        models = [args.model] if args.model else ['equivalent', 'two_body']
+        jobs = []
+        for scenario in load_scenarios(path):
+            for model in models:
+                # Explicit --set values win over the scenario's.
+                merged = {**scenario.as_dict(), **overrides, 'model': model}
+                jobs.append((scenario.name, base.replace(**merged)))
+
+    results = []
+    for name, config in jobs:
+        result = run_one(config)
+        results.append((name, result))
+        print(summary_line(name, result), file=sys.stderr if args.json == '-' else sys.stdout,
+              flush=True)
+
+    if args.json:
+        docs = [{**({'scenario': n} if n else {}), **r.to_json()} for n, r in results]
+        payload = docs[0] if args.scenarios is None else docs
+        text = json.dumps(payload, indent=2) + '\n'
+        if args.json == '-':
+            sys.stdout.write(text)
+        else:
+            write_atomic(Path(args.json), text)
+    if args.series:
+        write_series(args.series, results[0][1])
+    return 0 if all(r.phase != 'failed' for _, r in results) else 1
+
+
+def run_one(config: SimConfig) -> RunResult:
+    return simulation.run(config, keep_series=True)
+
+
+def summary_line(name: str, result: RunResult) -> str:
+    cfg = result.config
+    label = f'{name} ' if name else ''
+    reason = f' ({result.reason})' if result.reason else ''
+    return (f'{label}{cfg.model.value:10s} v={cfg.initial.relative_velocity:.3f} m/s '
+            f'pitch={cfg.initial.pitch_deg:5.1f} deg: {result.phase}{reason}; '
+            f'peak {result.peak_force:8.1f} N at {result.peak_force_time:.3f} s; '
+            f'dissipated {result.dissipated_energy:8.2f} J (eq 6: '
+            f'{result.expected_dissipated_energy:.2f} J); {result.steps} steps in '
+            f'{result.wall_time:.2f} s')
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a file whole or not at all: a temporary file in the same directory, renamed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.')
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def write_series(path: Path, result: RunResult) -> None:
+    """The docking wrench per step: t, force xyz (N), torque xyz (N m), target_port axes."""
+    series = result.series
+    assert series is not None
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator='\n')
+    writer.writerow(SERIES_HEADER)
+    for t, f, m in zip(series.time, series.force, series.torque):
+        writer.writerow((repr(float(t)), *(repr(float(x)) for x in f),
+                         *(repr(float(x)) for x in m)))
+    write_atomic(path, buffer.getvalue())
