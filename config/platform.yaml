@@ -59,13 +59,14 @@
       ring_half_angle_deg: 12.0
       base_half_angle_deg: 12.0
 
-    # Ring-ring contact, detected on the polygon vertices: a stiff, well-damped structural
-    # contact, spread over the ring so that its stiffness per unit circumference does not
-    # depend on ring.polygons. With the 40 kg ring its period is about 28 ms, 28 time steps,
-    # so halving the step changes the peak force by well under 2 % (tests/test_physics.py).
-    # After capture the same stiffness ties the latched rings together.
+    # Ring-ring contact, detected on the polygon vertices and spread over the ring, so that
+    # its stiffness per unit circumference does not depend on ring.polygons. Against the
+    # 40 kg ring it rings at about 160 rad/s (40 time steps a period, damping ratio 0.3):
+    # measured, halving the step moves the peak force by under 0.1 %, where 2e6 N/m moved
+    # the contact spike by 3 % (tests/test_physics.py keeps this honest). After capture the
+    # same stiffness ties the latched rings together.
     contact:
-      stiffness: 2000000.0       # N/m over the whole face
+      stiffness: 1000000.0       # N/m over the whole face
       damping: 4000.0            # N s/m over the whole face
 
     # Capture envelope: the three latches engage when they all touch the target face with

@@ -228,7 +228,7 @@ CORE_PARAMS: tuple[ParamSpec, ...] = (
             'Half the angle between the two ring joints of a leg pair'),
     _double('legs.base_half_angle_deg', 12.0, 'deg', 0.0, 59.0,
             'Half the angle between the two base joints of a leg pair'),
-    _double('contact.stiffness', 2.0e6, 'N/m', 1.0, 1.0e10,
+    _double('contact.stiffness', 1.0e6, 'N/m', 1.0, 1.0e10,
             'Ring-ring contact stiffness when the whole ring face bears, spread evenly over the '
             'polygon vertices; after capture it is the latch stiffness'),
     _double('contact.damping', 4000.0, 'N*s/m', 0.0, 1.0e9,

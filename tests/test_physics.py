@@ -1,0 +1,172 @@
+"""The physics core against closed forms: energy, momentum, equivalence, impact, convergence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dock_interfaces_py import names
+from dock_sim.core import equations, geometry
+from dock_sim.core.config import SimConfig
+from dock_sim.core.simulation import RunResult, Simulation, run
+
+
+def simulate(**overrides: object) -> RunResult:
+    return run(SimConfig.from_params(overrides))
+
+
+def nrmse_of_peak(a: RunResult, b: RunResult) -> float:
+    """RMS difference of two axial force histories on the same time grid, over the peak."""
+    assert a.series is not None and b.series is not None
+    np.testing.assert_array_equal(a.series.time, b.series.time)
+    fa, fb = a.series.force[:, 0], b.series.force[:, 0]
+    return float(np.sqrt(np.mean((fa - fb) ** 2)) / max(np.abs(fa).max(), np.abs(fb).max()))
+
+
+# Mass pairs and closing speeds across the envelope: TABLE II, a light chaser on a heavy
+# station, a heavy chaser on a light target, and an APAS-range slow approach.
+ENERGY_CASES = [
+    (8082.0, 8000.0, 0.4),
+    (3000.0, 20000.0, 0.25),
+    (12000.0, 4000.0, 0.1),
+]
+
+
+@pytest.mark.parametrize('model', ['equivalent', 'two_body'])
+@pytest.mark.parametrize(('m1', 'm2', 'v'), ENERGY_CASES)
+def test_pitch0_capture_dissipates_eq6(model: str, m1: float, m2: float, v: float) -> None:
+    result = simulate(**{'model': model, 'chaser.mass': m1, 'target.mass': m2,
+                         'relative_velocity': v, 'duration': 15.0})
+    assert result.captured and result.settled, result.reason
+    expected = equations.dissipated_energy(m1, v, m2, 0.0)
+    assert result.expected_dissipated_energy == pytest.approx(expected, rel=1e-12)
+    # The damper work integrated step by step, not the energy balance: an independent check.
+    assert result.dissipated_energy == pytest.approx(expected, rel=0.01)
+
+
+def test_two_body_conserves_momentum_and_reaches_eq2() -> None:
+    m1, m2, v2, v_rel = 8082.0, 8000.0, -0.05, 0.4
+    config = SimConfig.from_params({'model': 'two_body', 'target.velocity': v2,
+                                    'relative_velocity': v_rel, 'duration': 15.0})
+    with Simulation(config) as sim:
+        p0 = sim.initial_momentum.copy()
+        worst = 0.0
+        while not sim.done:
+            sim.step()
+            p = sim.platform.momentum(sim.platform.states())
+            worst = max(worst, float(np.linalg.norm(p - p0)) / float(np.linalg.norm(p0)))
+        assert worst < 1e-6
+        chaser, _, target = sim.platform.states()
+        assert sim.phase == names.PHASE_SETTLED
+    expected = equations.common_velocity(m1, v2 + v_rel, m2, v2)
+    assert chaser.velocity[0] == pytest.approx(expected, rel=0.005)
+    assert target.velocity[0] == pytest.approx(expected, rel=0.005)
+
+
+def test_pitch0_models_agree_equivalent_mass_principle() -> None:
+    equivalent = simulate(model='equivalent', duration=10.0)
+    two_body = simulate(model='two_body', duration=10.0)
+    assert nrmse_of_peak(equivalent, two_body) <= 0.02
+    assert equivalent.peak_force == pytest.approx(two_body.peak_force, rel=0.02)
+
+
+def test_pitch10_difference_is_reported() -> None:
+    equivalent = simulate(model='equivalent', pitch_deg=10.0, duration=6.0)
+    two_body = simulate(model='two_body', pitch_deg=10.0, duration=6.0)
+    difference = nrmse_of_peak(equivalent, two_body)
+    print(f'pitch 10 deg: NRMSE between the models {difference:.4f} of the peak')
+    assert equivalent.captured and two_body.captured
+    assert math.isfinite(difference) and difference > 0.0
+
+
+def test_single_spring_damper_impact_matches_closed_form() -> None:
+    """REFERENCE.md check case: mu 4000 kg, k 9e4 N/m, c 1.2e4 N s/m, v0 0.4 m/s.
+
+    The ring contact is the spring-damper: latches disabled (a 1 mm lateral offset outside a
+    zero capture tolerance) and legs 700x stiffer than the contact, so the ring is a rigid
+    stop. The contact law ends when the penetration returns to zero, the criterion of the
+    closed form, so restitution is the rebound over the approach speed.
+    """
+    mu, k, c, v0 = 4000.0, 9.0e4, 1.2e4, 0.4
+    result = simulate(**{
+        'model': 'equivalent', 'chaser.mass': 2 * mu, 'target.mass': 2 * mu,
+        'contact.stiffness': k, 'contact.damping': c, 'relative_velocity': v0,
+        'buffer.stiffness': 1.0e7, 'capture.lateral_tolerance': 0.0, 'lateral_offset': 0.001,
+        'time_step': 1.0e-4, 'duration': 1.5})
+    assert not result.captured
+    zeta = c / (2.0 * math.sqrt(k * mu))
+    peak = v0 * math.sqrt(k * mu) * math.exp(
+        -zeta * (math.pi / 2 - 3 * math.asin(zeta)) / math.sqrt(1 - zeta ** 2))
+    restitution = math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2))
+    assert peak == pytest.approx(6202.0, rel=1e-3)  # the check case's own numbers
+    assert restitution == pytest.approx(0.3509, rel=1e-3)
+    assert result.peak_force == pytest.approx(peak, rel=0.02)
+    rebound = -result.series.chaser_velocity[-1, 0] if result.series is not None else 0.0
+    assert rebound / v0 == pytest.approx(restitution, rel=0.02)
+
+
+@pytest.mark.parametrize('pitch', [0.0, 10.0])
+def test_halving_time_step_changes_peak_by_under_2_percent(pitch: float) -> None:
+    coarse = simulate(pitch_deg=pitch, duration=1.5)
+    fine = simulate(pitch_deg=pitch, duration=1.5, time_step=0.0005)
+    assert fine.peak_force == pytest.approx(coarse.peak_force, rel=0.02)
+
+
+def test_same_inputs_give_identical_series() -> None:
+    a = simulate(model='two_body', pitch_deg=10.0, duration=1.0)
+    b = simulate(model='two_body', pitch_deg=10.0, duration=1.0)
+    assert a.series is not None and b.series is not None
+    np.testing.assert_array_equal(a.series.force, b.series.force)
+    np.testing.assert_array_equal(a.series.torque, b.series.torque)
+    np.testing.assert_array_equal(a.series.leg_stroke, b.series.leg_stroke)
+
+
+def test_polygon_count_changes_the_ring() -> None:
+    assert SimConfig.from_params().ring.polygons == 300
+    radius = 0.6
+    coarse = geometry.ring_vertices(30, radius)
+    fine = geometry.ring_vertices(300, radius)
+    assert coarse.shape == (30, 3) and fine.shape == (300, 3)
+    # Vertices on the circle; edges fall inside it by the sagitta r (1 - cos(pi/N)).
+    np.testing.assert_allclose(np.hypot(fine[:, 1], fine[:, 2]), radius, rtol=1e-12)
+    for n in (30, 300):
+        mid_edge = geometry.polygon_radius(n, radius, np.array([math.pi / n]))
+        assert mid_edge[0] == pytest.approx(radius * math.cos(math.pi / n), rel=1e-12)
+    # A pitched approach meets the ring at its lowest vertex: where that vertex is depends
+    # on N, so the contact starts at a different time and the loads differ.
+    a = simulate(pitch_deg=10.0, yaw_deg=4.0, duration=0.6, **{'ring.polygons': 30})
+    b = simulate(pitch_deg=10.0, yaw_deg=4.0, duration=0.6, **{'ring.polygons': 300})
+    assert a.series is not None and b.series is not None
+    assert not np.array_equal(a.series.force, b.series.force)
+
+
+def test_leg_layout_holds_all_six_degrees_of_freedom() -> None:
+    config = SimConfig.from_params()
+    stiffness = geometry.buffer_stiffness_matrix(config.legs, config.ring, 1.5e4)
+    eigen = np.linalg.eigvalsh(stiffness)
+    assert np.linalg.matrix_rank(stiffness) == 6
+    assert eigen.min() > 0.0
+    # Trace is 6 k (|u|^2 + |r x u|^2): the six legs' full stiffness shows up.
+    assert np.trace(stiffness[:3, :3]) == pytest.approx(6 * 1.5e4, rel=1e-12)
+
+
+def test_divergence_fails_the_run_with_a_reason_and_no_garbage() -> None:
+    # A 1e9 N/m contact on a 40 kg ring at 10 ms steps is far past explicit stability.
+    result = simulate(**{'contact.stiffness': 1.0e9, 'time_step': 0.01, 'duration': 1.0})
+    assert result.phase == names.PHASE_FAILED
+    assert 'diverged' in result.reason
+    assert result.series is not None
+    assert np.all(np.isfinite(result.series.force))
+    assert math.isfinite(result.peak_force)
+
+
+def test_wrench_frame_and_sign() -> None:
+    """At pitch 0 the chaser pushes the target ring along +x of target_port (compression)."""
+    result = simulate(duration=0.2)
+    assert result.series is not None
+    axial = result.series.force[:, 0]
+    assert axial.max() > 1000.0
+    assert np.abs(result.series.force[:, 1:]).max() < 1e-6 * axial.max()
+    assert np.abs(result.series.torque).max() < 1e-6 * axial.max()
