@@ -1,0 +1,125 @@
+"""Config contract: specs, params files and validation messages."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dock_interfaces_py import params as specs
+from dock_interfaces_py.errors import ParameterValueError
+from dock_sim.core.config import (SimConfig, default_config_dir, load_params_file,
+                                  load_sim_config)
+from dock_sim.core.errors import ConfigError
+from dock_sim.core.scenarios import load_scenarios
+
+
+def test_shipped_platform_file_matches_the_spec_defaults() -> None:
+    """config/platform.yaml states every core parameter, and the same values as the specs."""
+    values = load_params_file(default_config_dir() / 'platform.yaml', 'physics_node')
+    assert set(values) == set(specs.CORE_SPECS)
+    for name, value in values.items():
+        assert specs.CORE_SPECS[name].validate(value) == specs.CORE_SPECS[name].default, name
+
+
+def test_shipped_scenarios_are_table_ii() -> None:
+    scenarios = load_scenarios()
+    assert [s.name for s in scenarios] == ['table2_case1', 'table2_case2']
+    assert scenarios[0].as_dict() == {'relative_velocity': 0.4, 'pitch_deg': 0.0}
+    assert scenarios[1].as_dict() == {'relative_velocity': 0.4, 'pitch_deg': 10.0}
+
+
+def test_namespaced_section_applies(tmp_path: Path) -> None:
+    path = tmp_path / 'p.yaml'
+    path.write_text('/two_body/physics_node:\n  ros__parameters:\n    model: two_body\n'
+                    '/other_node:\n  ros__parameters:\n    pitch_deg: 5.0\n')
+    config = load_sim_config([path])
+    assert config.model.value == 'two_body'
+    assert config.initial.pitch_deg == 0.0
+
+
+@pytest.mark.parametrize(('text', 'fragment'), [
+    ('/**:\n  ros__parameters:\n    chaser:\n      mas: 10.0\n', 'chaser.mas: unknown'),
+    ('/**:\n  ros__parameters:\n    buffer: {stiffness: 15000}\n', 'buffer.stiffness'),
+    ('/**:\n  ros__parameters:\n    pitch_deg: [1\n', 'not valid YAML'),
+    ('/**:\n  pitch_deg: 1.0\n', 'no ros__parameters'),
+    ('- a\n- b\n', 'top level'),
+    ('/**:\n  ros__parameters:\n    ring: {polygons: 2}\n', 'ring.polygons'),
+])
+def test_bad_params_files_name_the_problem(tmp_path: Path, text: str, fragment: str) -> None:
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises((ConfigError, ParameterValueError)) as info:
+        load_sim_config([path])
+    assert fragment in str(info.value)
+    assert '\n' not in str(info.value)
+
+
+@pytest.mark.parametrize(('name', 'value'), [
+    ('chaser.mass', float('nan')),        # NaN fails every comparison: rejected explicitly
+    ('chaser.mass', float('inf')),
+    ('chaser.mass', -1.0),
+    ('target.mass', 0.0),
+    ('pitch_deg', 200.0),
+    ('pitch_deg', -90.5),
+    ('ring.polygons', 2),
+    ('ring.polygons', 3.0),               # a double for an integer
+    ('time_step', 15),                    # an integer for a double, as rclpy rejects it
+    ('relative_velocity', 'fast'),
+    ('relative_velocity', True),          # bool is not a number here
+    ('chaser.inertia', (1.0, 2.0)),       # wrong length
+    ('chaser.inertia', (1.0, 2.0, -3.0)),
+    ('model', 'three_body'),
+    ('no.such.parameter', 1.0),
+])
+def test_invalid_values_are_rejected_with_the_range(name: str, value: object) -> None:
+    with pytest.raises(ParameterValueError) as info:
+        SimConfig.from_params({name: value})
+    message = str(info.value)
+    assert message.startswith(f'{name}:')
+    if name in specs.CORE_SPECS:
+        assert 'allowed' in message
+
+
+def test_cross_field_checks_name_the_parameter() -> None:
+    with pytest.raises(ParameterValueError, match=r'^ring\.mass:'):
+        SimConfig.from_params({'ring.mass': 900.0, 'target.mass': 1000.0})
+    with pytest.raises(ParameterValueError, match=r'^ring\.face_width:'):
+        SimConfig.from_params({'ring.diameter': 0.2, 'ring.face_width': 0.5})
+
+
+def test_round_trip_through_params() -> None:
+    config = SimConfig.from_params({'pitch_deg': 10.0, 'model': 'two_body'})
+    assert SimConfig.from_params(config.to_params()) == config
+    assert set(config.to_params()) == set(specs.CORE_SPECS)
+
+
+DOUBLE_SPECS = [s for s in specs.CORE_PARAMS if s.type is specs.ParamType.DOUBLE]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(DOUBLE_SPECS), st.floats(allow_nan=True, allow_infinity=True))
+def test_double_validation_property(spec: specs.ParamSpec, value: float) -> None:
+    """A double is accepted exactly when it is finite and inside the inclusive range."""
+    assert spec.minimum is not None and spec.maximum is not None
+    inside = math.isfinite(value) and spec.minimum <= value <= spec.maximum
+    try:
+        assert spec.validate(value) == value
+        accepted = True
+    except ParameterValueError as err:
+        accepted = False
+        assert str(err).startswith(spec.name)
+    assert accepted == inside
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=20))
+def test_cli_parse_never_raises_anything_but_a_parameter_error(text: str) -> None:
+    for spec in specs.CORE_PARAMS:
+        try:
+            spec.parse(text)
+        except ParameterValueError:
+            pass
