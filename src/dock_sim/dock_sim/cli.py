@@ -13,6 +13,7 @@ from dock_sim.core.errors import DockSimError
 # verb -> (module in dock_sim.verbs, one-line help). Modules load only when their verb runs.
 VERBS: dict[str, tuple[str, str]] = {
     'simulate': ('simulate', 'run the headless physics core (no ROS graph)'),
+    'params': ('params', 'print every parameter of the graph as a Markdown table'),
 }
 
 EXIT_USAGE = 2

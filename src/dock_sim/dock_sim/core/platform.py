@@ -6,13 +6,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-
-from dock_sim.core._quiet import quiet_stdout
-
-with quiet_stdout():
-    # pybullet prints its build time on stdout at import; keep stdout for our output
-    # (`dock-sim simulate --json -`).
-    import pybullet
+import pybullet
 
 from dock_sim.core import geometry
 from dock_sim.core.config import SimConfig
@@ -86,8 +80,7 @@ class DockingPlatform:
     def __init__(self, config: SimConfig) -> None:
         self.config = config
         self.layout: Layout = build_layout(config)
-        with quiet_stdout():
-            self._client = pybullet.connect(pybullet.DIRECT)
+        self._client = pybullet.connect(pybullet.DIRECT)
         if self._client < 0:
             raise PhysicsError('pybullet could not start a DIRECT physics client')
         try:
