@@ -1,0 +1,70 @@
+"""Bag analysis: decode dock topics, split by scenario and model, measure, plot and report."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dock_sim.analysis.content import BagContent, Scenario, read_bag, scenarios
+from dock_sim.analysis.metrics import Comparison, RunMetrics, compare, run_metrics
+from dock_sim.core.errors import ConfigError
+
+__all__ = ['Analysis', 'analyze', 'measure', 'read_bag']
+
+
+@dataclass
+class Analysis:
+    """Everything one analysis produced; `files` is what it wrote into its output directory."""
+
+    content: BagContent
+    scenarios: list[Scenario]
+    runs: list[RunMetrics]
+    comparisons: list[Comparison]
+    files: list[Path] = field(default_factory=list)
+
+
+def measure(content: BagContent) -> Analysis:
+    """Split a bag's content into scenarios and compute every metric (no files)."""
+    found = scenarios(content)
+    rows: list[RunMetrics] = []
+    comparisons: list[Comparison] = []
+    for scenario in found:
+        mine = {model: run_metrics(scenario.name, run) for model, run in scenario.runs.items()}
+        rows += mine.values()
+        for row in mine.values():
+            if row.wrench_published is not None and row.wrench_published != row.wrench_messages:
+                content.notes.append(
+                    f'{scenario.name}/{row.model}: the physics node published '
+                    f'{row.wrench_published} wrench messages, the bag holds '
+                    f'{row.wrench_messages}')
+        comparisons += compare(scenario, mine)
+    return Analysis(content, found, rows, comparisons)
+
+
+def analyze(bag: Path | str, out: Path | str, *, fast: bool = True,
+            plots: bool = True) -> Analysis:
+    """Read a bag and write figures, tables and report.md into `out` (and nowhere else).
+
+    Raises:
+        BagError: the bag is missing, not a bag, unreadable, or holds no dock wrench topic.
+        ConfigError: `out` exists and is not a directory.
+    """
+    from dock_sim.analysis import plots as plotting
+    from dock_sim.analysis import report
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f'--out {out}: exists and is not a directory')
+    result = measure(read_bag(bag, fast=fast))
+    out.mkdir(parents=True, exist_ok=True)
+    figures: dict[str, str] = {}
+    if plots:
+        for scenario in result.scenarios:
+            path = plotting.plot_scenario(scenario, out / report.figure_name(scenario))
+            figures[scenario.name] = path.name
+            result.files.append(path)
+    result.files += report.write_tables(out, result.content, result.runs, result.comparisons,
+                                        figures)
+    result.files.append(report.write_report(out, result.content, result.scenarios,
+                                            result.runs, result.comparisons, figures))
+    return result

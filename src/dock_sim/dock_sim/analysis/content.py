@@ -1,0 +1,237 @@
+"""What a dock bag holds: wrench columns, statuses and scenario markers, split into runs."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from dock_interfaces_py import names
+from dock_interfaces_py.errors import InterfaceError
+from dock_interfaces_py.markers import ScenarioMarker
+from dock_sim.analysis.bagfile import Bag, BagTopic
+from dock_sim.analysis.cdr import WrenchColumns, decode_wrenches, decode_wrenches_reference
+from dock_sim.core.errors import BagError
+
+_WRENCH_SUFFIX = '/' + names.WRENCH_TOPIC
+_CAPTURED_PHASES = (names.PHASE_CAPTURED, names.PHASE_SETTLED)
+
+
+class Status(NamedTuple):
+    """One dock/status (diagnostic_msgs/DiagnosticStatus) message."""
+
+    log_time: int
+    level: int
+    message: str
+    values: dict[str, str]
+
+    @property
+    def phase(self) -> str:
+        return self.values.get(names.STATUS_KEY_PHASE, '')
+
+    def number(self, key: str) -> float | None:
+        """A value as a float, or None where it is missing or not a finite number."""
+        try:
+            value = float(self.values[key])
+        except (KeyError, ValueError):
+            return None
+        return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class Run:
+    """One model's run: from a reset of its header stamps to sim time 0 up to the next."""
+
+    model: str
+    index: int                       # k-th run of this model in the bag, from 0
+    wrench: WrenchColumns
+    statuses: tuple[Status, ...]     # received while this run was the model's latest
+
+    @property
+    def final_status(self) -> Status | None:
+        """The run's final status (it alone carries `wrench_published`); else the last
+        terminal (settled or failed) one; else the last one received."""
+        final = [s for s in self.statuses if names.STATUS_KEY_PUBLISHED in s.values]
+        terminal = [s for s in self.statuses if s.phase in names.TERMINAL_PHASES]
+        for found in (final, terminal, list(self.statuses)):
+            if found:
+                return found[-1]
+        return None
+
+    @property
+    def captured(self) -> bool | None:
+        """Whether any status reported capture; None without statuses."""
+        if not self.statuses:
+            return None
+        return any(s.phase in _CAPTURED_PHASES for s in self.statuses)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The runs of every model that belong to one `start` marker."""
+
+    index: int
+    name: str
+    parameters: dict[str, object]
+    outcome: str
+    runs: dict[str, Run]
+
+
+@dataclass
+class BagContent:
+    """The decoded dock topics of one bag."""
+
+    path: Path
+    storage: str
+    files: list[Path]
+    complete: bool                   # False: no metadata.yaml (recorder did not close)
+    topics: dict[str, BagTopic]
+    wrench: dict[str, WrenchColumns]             # by model
+    wrench_topics: dict[str, str]                # model -> topic
+    statuses: dict[str, list[Status]]            # by model
+    markers: list[tuple[int, ScenarioMarker]]    # (log time, marker)
+    notes: list[str] = field(default_factory=list)
+
+
+def model_of(namespace: str) -> str:
+    """Model name from a namespace: '/two_body' -> 'two_body'; the root namespace -> 'root'."""
+    return namespace.strip('/').replace('/', '.') or 'root'
+
+
+def read_bag(path: Path | str, *, fast: bool = True) -> BagContent:
+    """Read the dock topics of a bag; `fast=False` decodes wrenches through rosbags instead.
+
+    Raises:
+        BagError: missing path, not a bag, unreadable bag, or no dock wrench topic in it.
+    """
+    with Bag(path) as bag:
+        topics = bag.topics()
+        if not topics:
+            raise BagError(f'{bag.path}: the bag is empty (no topics recorded)')
+        wrench_topics = _wrench_topics(topics)
+        if not wrench_topics:
+            listed = ', '.join(sorted(topics)) or 'none'
+            raise BagError(f'{bag.path}: no dock wrench topic (<namespace>/{names.WRENCH_TOPIC}'
+                           f', {names.WRENCH_TYPE}) in the bag; its topics: {listed}')
+        status_topics = {f'{ns}/{names.STATUS_TOPIC}': model_of(ns) for ns in wrench_topics}
+        status_topics = {t: m for t, m in status_topics.items()
+                         if t in topics and topics[t].msgtype == names.STATUS_TYPE}
+        scenario_topics = [t for t, info in topics.items()
+                           if t.endswith('/' + names.SCENARIO_TOPIC)
+                           and info.msgtype == names.SCENARIO_TYPE]
+        wanted = [*wrench_topics.values(), *status_topics, *scenario_topics]
+        raw = bag.collect(wanted)
+
+        wrench: dict[str, WrenchColumns] = {}
+        by_model = {model_of(ns): topic for ns, topic in wrench_topics.items()}
+        for model, topic in by_model.items():
+            stamps, raws = raw[topic]
+            wrench[model] = (decode_wrenches(raws, stamps, topic) if fast else
+                             decode_wrenches_reference(raws, stamps, bag.typestore, topic))
+        if not any(len(w) for w in wrench.values()):
+            raise BagError(f'{bag.path}: the dock wrench topics '
+                           f'({", ".join(sorted(by_model.values()))}) hold no messages')
+
+        statuses: dict[str, list[Status]] = {m: [] for m in by_model}
+        for topic, model in status_topics.items():
+            for stamp, data in zip(*raw[topic]):
+                msg = bag.deserialize(data, names.STATUS_TYPE, topic)
+                statuses[model].append(Status(
+                    stamp, int(msg.level), str(msg.message),  # type: ignore[attr-defined]
+                    {kv.key: kv.value for kv in msg.values}))  # type: ignore[attr-defined]
+
+        notes: list[str] = []
+        markers: list[tuple[int, ScenarioMarker]] = []
+        skipped = 0
+        for topic in scenario_topics:
+            for stamp, data in zip(*raw[topic]):
+                text = bag.deserialize(data, names.SCENARIO_TYPE, topic).data  # type: ignore
+                try:
+                    markers.append((stamp, ScenarioMarker.decode(text)))
+                except InterfaceError:
+                    skipped += 1
+        markers.sort(key=lambda item: item[0])
+        if skipped:
+            notes.append(f'{skipped} message(s) on the scenario topic were not scenario markers '
+                         f'and were ignored')
+        if not bag.complete:
+            notes.append('the bag has no metadata.yaml (its recorder did not close it); read '
+                         'from its storage files')
+        return BagContent(bag.path, bag.storage, list(bag.files), bag.complete, topics, wrench,
+                          by_model, statuses, markers, notes)
+
+
+def _wrench_topics(topics: dict[str, BagTopic]) -> dict[str, str]:
+    """Namespace -> wrench topic, the paper's models first (names.MODEL_NAMESPACES order)."""
+    found = {t[:-len(_WRENCH_SUFFIX)]: t for t, info in topics.items()
+             if t.endswith(_WRENCH_SUFFIX) and info.msgtype == names.WRENCH_TYPE}
+    order = {ns: i for i, ns in enumerate(names.MODEL_NAMESPACES)}
+    return dict(sorted(found.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+
+
+def split_runs(columns: WrenchColumns, model: str, statuses: list[Status]) -> list[Run]:
+    """Cut one model's wrench stream where its header stamps go back (each run starts at 0).
+
+    A status belongs to the run whose first wrench the recorder received last before it; where
+    the statuses carry the physics node's run number, a status goes to the run of its number
+    instead, so a final status received just after the next run began still counts.
+    """
+    if len(columns) == 0:
+        return []
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(columns.stamp) < 0) + 1])
+    ends = np.concatenate([starts[1:], [len(columns)]])
+    first_log = columns.log_time[starts]
+    status_times = np.asarray([s.log_time for s in statuses], np.int64)
+    owner = [int(o) for o in np.searchsorted(first_log, status_times, side='right') - 1]
+    numbers: dict[str, int] = {}
+    for k in range(len(starts)):
+        mine = [s for s, o in zip(statuses, owner)
+                if o == k and s.phase != names.PHASE_IDLE and names.STATUS_KEY_RUN in s.values]
+        # The final status names the run for sure; else the number most statuses carry (the
+        # next run's first status can arrive before that run's first wrench).
+        final = [s for s in mine if names.STATUS_KEY_PUBLISHED in s.values]
+        votes = Counter(s.values[names.STATUS_KEY_RUN] for s in mine)
+        if final:
+            numbers.setdefault(final[-1].values[names.STATUS_KEY_RUN], k)
+        elif votes:
+            numbers.setdefault(votes.most_common(1)[0][0], k)
+    for i, s in enumerate(statuses):
+        number = s.values.get(names.STATUS_KEY_RUN)
+        if s.phase != names.PHASE_IDLE and number in numbers:
+            owner[i] = numbers[number]
+    runs = []
+    for k, (a, b) in enumerate(zip(starts, ends)):
+        runs.append(Run(model, k, columns.rows(int(a), int(b)),
+                        tuple(s for s, o in zip(statuses, owner) if o == k)))
+    return runs
+
+
+def scenarios(content: BagContent) -> list[Scenario]:
+    """Pair the k-th run of every model with the k-th `start` marker (markers.py)."""
+    runs = {m: split_runs(w, m, content.statuses.get(m, [])) for m, w in content.wrench.items()}
+    starts = [m for _, m in content.markers if m.event == 'start']
+    ends = {m.index: m for _, m in content.markers if m.event == 'end'}
+    count = max((len(r) for r in runs.values()), default=0)
+    if starts and count != len(starts):
+        content.notes.append(
+            f'{len(starts)} scenario start marker(s) but up to {count} run(s) per model; runs '
+            f'are paired with markers in order and the rest are named run<k>')
+    elif not starts:
+        content.notes.append('no scenario markers in the bag; runs are named run<k>')
+    out = []
+    seen: dict[str, int] = {}
+    for k in range(count):
+        marker = starts[k] if k < len(starts) else None
+        name = marker.scenario if marker else f'run{k}'
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f'{name}#{seen[name]}'
+        end = ends.get(marker.index) if marker else None
+        out.append(Scenario(k, name, dict(marker.parameters) if marker else {},
+                            end.outcome if end else '',
+                            {m: r[k] for m, r in runs.items() if k < len(r)}))
+    return out

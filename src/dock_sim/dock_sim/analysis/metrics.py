@@ -1,0 +1,148 @@
+"""Docking metrics per run and the two models' agreement per scenario."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_interfaces_py import names
+from dock_sim.analysis.cdr import WrenchColumns
+from dock_sim.analysis.content import Run, Scenario
+
+# The analysis's settling band: |F| stays within this fraction of its peak (the physics node's
+# own `settled` phase uses the looser settle.force_fraction, 10 % by default).
+SETTLE_FRACTION = 0.02
+# The paper's spacecraft collision model is the reference the equivalent model must reproduce.
+REFERENCE_MODEL = 'two_body'
+# §III.C: "The maximum amplitude values of force is 3.75e4 N" (Fig 9-10).
+PAPER_PEAK_FORCE_N = 3.75e4
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """One row of the run table; units are in the field names."""
+
+    scenario: str
+    model: str
+    run: int
+    wrench_messages: int
+    wrench_published: int | None       # what the physics node says it published (final status)
+    duration_s: float
+    frame_id: str
+    peak_force_n: float
+    peak_force_time_s: float
+    peak_axial_force_n: float
+    settling_time_s: float | None      # None: still outside the 2 % band at the end
+    captured: bool | None              # None: no status recorded
+    final_phase: str
+    dissipated_energy_j: float | None
+    expected_dissipated_energy_j: float | None   # eq (6), as the physics node reports it
+    dissipated_fraction: float | None
+    status_peak_force_n: float | None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """How closely one model's docking force follows the reference model's in a scenario."""
+
+    scenario: str
+    model: str
+    reference: str
+    samples_compared: int
+    nrmse_axial: float          # rms(F_x - F_x,ref) / peak |F_ref|
+    nrmse_magnitude: float      # rms(|F - F_ref|) / peak |F_ref|
+    peak_difference_pct: float  # (peak - peak_ref) / peak_ref * 100
+    peak_time_difference_s: float
+
+
+def magnitude(columns: WrenchColumns) -> NDArray[np.float64]:
+    return np.asarray(np.linalg.norm(columns.force, axis=1), np.float64)
+
+
+def settling_time(time: NDArray[np.float64], force_magnitude: NDArray[np.float64],
+                  fraction: float = SETTLE_FRACTION) -> float | None:
+    """First time after which |F| stays within `fraction` of its peak to the end of the run."""
+    if force_magnitude.size == 0:
+        return None
+    peak = float(force_magnitude.max())
+    if peak <= 0.0:
+        return None
+    outside = np.flatnonzero(force_magnitude > fraction * peak)
+    last = int(outside[-1])
+    return None if last + 1 >= force_magnitude.size else float(time[last + 1])
+
+
+def run_metrics(scenario: str, run: Run) -> RunMetrics:
+    columns = run.wrench
+    time = columns.time
+    mag = magnitude(columns)
+    i = int(np.argmax(mag)) if mag.size else 0
+    status = run.final_status
+    dissipated = status.number(names.STATUS_KEY_DISSIPATED) if status else None
+    expected = status.number(names.STATUS_KEY_EXPECTED) if status else None
+    published = status.number(names.STATUS_KEY_PUBLISHED) if status else None
+    fraction = (dissipated / expected if dissipated is not None and expected else None)
+    frames = sorted(set(columns.frame_ids[j] for j in np.unique(columns.frame_index)))
+    return RunMetrics(
+        scenario=scenario, model=run.model, run=run.index, wrench_messages=len(columns),
+        wrench_published=None if published is None else int(published),
+        duration_s=float(time[-1]) if mag.size else 0.0, frame_id=','.join(frames),
+        peak_force_n=float(mag[i]) if mag.size else 0.0,
+        peak_force_time_s=float(time[i]) if mag.size else 0.0,
+        peak_axial_force_n=float(np.abs(columns.force[:, 0]).max()) if mag.size else 0.0,
+        settling_time_s=settling_time(time, mag), captured=run.captured,
+        final_phase=status.phase if status else '', dissipated_energy_j=dissipated,
+        expected_dissipated_energy_j=expected, dissipated_fraction=fraction,
+        status_peak_force_n=status.number(names.STATUS_KEY_PEAK_FORCE) if status else None)
+
+
+def aligned(reference: WrenchColumns, other: WrenchColumns) -> tuple[
+        NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Both forces on the reference's sim times where the runs overlap: (t, F_ref, F_other).
+
+    Identical stamp grids (the usual case: both nodes publish at the same rate) pair sample by
+    sample; otherwise the other run is linearly interpolated onto the reference's stamps.
+    """
+    if np.array_equal(reference.stamp, other.stamp):
+        return reference.time, reference.force, other.force
+    if len(reference) == 0 or len(other) == 0:
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+    lo = max(reference.stamp[0], other.stamp[0])
+    hi = min(reference.stamp[-1], other.stamp[-1])
+    keep = (reference.stamp >= lo) & (reference.stamp <= hi)
+    t = reference.time[keep]
+    t_other = other.time
+    other_force = np.stack([np.interp(t, t_other, other.force[:, k]) for k in range(3)], axis=1)
+    return t, reference.force[keep], other_force
+
+
+def nrmse(reference: WrenchColumns, other: WrenchColumns) -> tuple[float, float, int]:
+    """Normalised rms difference of the axial force and of the force vector, and the count."""
+    _, ref, oth = aligned(reference, other)
+    peak = float(magnitude(reference).max()) if len(reference) else 0.0
+    if ref.shape[0] == 0 or peak <= 0.0:
+        return float('nan'), float('nan'), int(ref.shape[0])
+    axial = float(np.sqrt(np.mean((oth[:, 0] - ref[:, 0]) ** 2))) / peak
+    vector = float(np.sqrt(np.mean(np.sum((oth - ref) ** 2, axis=1)))) / peak
+    return axial, vector, int(ref.shape[0])
+
+
+def compare(scenario: Scenario, rows: dict[str, RunMetrics]) -> list[Comparison]:
+    """Every model against the reference model (two_body) of the same scenario."""
+    if REFERENCE_MODEL not in scenario.runs:
+        return []
+    ref_run = scenario.runs[REFERENCE_MODEL]
+    ref = rows[REFERENCE_MODEL]
+    out = []
+    for model, run in scenario.runs.items():
+        if model == REFERENCE_MODEL:
+            continue
+        axial, vector, count = nrmse(ref_run.wrench, run.wrench)
+        mine = rows[model]
+        diff = ((mine.peak_force_n - ref.peak_force_n) / ref.peak_force_n * 100.0
+                if ref.peak_force_n > 0 else float('nan'))
+        out.append(Comparison(scenario.name, model, REFERENCE_MODEL, count, axial, vector, diff,
+                              mine.peak_force_time_s - ref.peak_force_time_s))
+    return out

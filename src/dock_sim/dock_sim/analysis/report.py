@@ -1,0 +1,223 @@
+"""Summary tables (Markdown, CSV, JSON) and report.md, written into one output directory."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Sequence
+from dataclasses import asdict, fields
+from pathlib import Path
+
+from dock_sim.analysis.content import BagContent, Scenario
+from dock_sim.analysis.metrics import (PAPER_PEAK_FORCE_N, REFERENCE_MODEL, SETTLE_FRACTION,
+                                       Comparison, RunMetrics)
+
+# TABLE I: six buffer legs, each 1.5e4 N/m and 2000 N s/m.
+PAPER_LEGS = 6
+PAPER_LEG_STIFFNESS = 1.5e4
+PAPER_LEG_DAMPING = 2000.0
+TOPIC_FIELDS = ('topic', 'type', 'messages')
+
+
+def file_stem(name: str) -> str:
+    return re.sub(r'[^A-Za-z0-9_.-]+', '_', name).strip('_') or 'scenario'
+
+
+def figure_name(scenario: Scenario) -> str:
+    return f'fig_{scenario.index:02d}_{file_stem(scenario.name)}.png'
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a file whole or not at all: a temporary file in the same directory, renamed."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.')
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def _plain(value: object) -> object:
+    """JSON-safe: NaN and infinities become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _cell(value: object, digits: int = 6) -> str:
+    if value is None:
+        return ''
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if isinstance(value, float):
+        return '' if not math.isfinite(value) else f'{value:.{digits}g}'
+    return str(value)
+
+
+def _csv(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator='\n')
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow(['' if v is None else repr(v) if isinstance(v, float) else v
+                         for v in row])
+    return buffer.getvalue()
+
+
+def _markdown(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    def cell(text: str) -> str:
+        return text.replace('|', '\\|')
+
+    lines = ['| ' + ' | '.join(map(cell, header)) + ' |', '|' + '---|' * len(header)]
+    lines += ['| ' + ' | '.join(cell(_cell(v)) for v in row) + ' |' for row in rows]
+    return '\n'.join(lines) + '\n'
+
+
+def topic_rows(content: BagContent) -> list[tuple[str, str, int]]:
+    return [(t.name, t.msgtype, t.messages) for t in sorted(content.topics.values())]
+
+
+def summary_document(content: BagContent, rows: list[RunMetrics],
+                     comparisons: list[Comparison], figures: dict[str, str]) -> dict[str, object]:
+    return _plain({
+        'bag': str(content.path),
+        'storage': content.storage,
+        'files': [f.name for f in content.files],
+        'complete': content.complete,
+        'topics': [dict(zip(TOPIC_FIELDS, r)) for r in topic_rows(content)],
+        'runs': [asdict(r) for r in rows],
+        'comparisons': [asdict(c) for c in comparisons],
+        'figures': figures,
+        'settle_fraction': SETTLE_FRACTION,
+        'reference_model': REFERENCE_MODEL,
+        'paper': {'peak_force_n': PAPER_PEAK_FORCE_N},
+        'notes': content.notes,
+    })  # type: ignore[return-value]
+
+
+def _values(obj: object) -> list[object]:
+    return [getattr(obj, f.name) for f in fields(obj)]  # type: ignore[arg-type]
+
+
+def write_tables(out: Path, content: BagContent, rows: list[RunMetrics],
+                 comparisons: list[Comparison], figures: dict[str, str]) -> list[Path]:
+    run_fields = [f.name for f in fields(RunMetrics)]
+    cmp_fields = [f.name for f in fields(Comparison)]
+    topics = topic_rows(content)
+    files = {
+        'summary.csv': _csv(run_fields, [_values(r) for r in rows]),
+        'comparison.csv': _csv(cmp_fields, [_values(c) for c in comparisons]),
+        'topics.csv': _csv(TOPIC_FIELDS, topics),
+        'summary.json': json.dumps(summary_document(content, rows, comparisons, figures),
+                                   indent=2) + '\n',
+        'summary.md': (f'# Summary of {content.path.name}\n\n## Runs\n\n'
+                       + _markdown(run_fields, [_values(r) for r in rows])
+                       + '\n## Model comparison\n\n'
+                       + _markdown(cmp_fields, [_values(c) for c in comparisons])
+                       + '\n## Topics\n\n' + _markdown(TOPIC_FIELDS, topics)),
+    }
+    written = []
+    for name, text in files.items():
+        write_atomic(out / name, text)
+        written.append(out / name)
+    return written
+
+
+def equivalent_mass(scenario: Scenario, rows: list[RunMetrics]) -> float | None:
+    """μ from eq (7), A = ½ μ v²: A as the physics node reports it, v from the marker."""
+    v = scenario.parameters.get('relative_velocity')
+    energies = [r.expected_dissipated_energy_j for r in rows
+                if r.scenario == scenario.name and r.expected_dissipated_energy_j]
+    if not isinstance(v, (int, float)) or not v or not energies:
+        return None
+    return 2.0 * float(energies[0]) / float(v) ** 2
+
+
+def peak_note(scenarios: list[Scenario], rows: list[RunMetrics]) -> str:
+    """Why our peak differs from the paper's 3.75e4 N (REFERENCE.md section 1)."""
+    ours = max((r.peak_force_n for r in rows), default=0.0)
+    text = (f'Our largest docking force is {ours:.4g} N; the paper reports a maximum amplitude '
+            f'of {PAPER_PEAK_FORCE_N:.4g} N (§III.C, Fig 9-10), {PAPER_PEAK_FORCE_N / ours:.3g} '
+            f'times ours. ' if ours > 0 else 'The bag holds no non-zero docking force. ')
+    text += ('The paper gives TABLE I (legs) and TABLE II (initial conditions) only: not the '
+             'masses, the ring diameter, the leg geometry, the ring contact stiffness or the run '
+             'length, so its peak cannot be reproduced from what it publishes. ')
+    for scenario in scenarios:
+        mu = equivalent_mass(scenario, rows)
+        v = scenario.parameters.get('relative_velocity')
+        if mu is None or not isinstance(v, (int, float)):
+            continue
+        k = PAPER_LEGS * PAPER_LEG_STIFFNESS
+        bound = float(v) * math.sqrt(k * mu)
+        needed = (PAPER_PEAK_FORCE_N / float(v)) ** 2 / k
+        text += (f'With this bag\'s equivalent mass μ = {mu:.4g} kg (from eq (6)-(7) and the '
+                 f'reported energy) at {float(v):g} m/s, six TABLE I legs ({k:.3g} N/m together) '
+                 f'can carry at most v0·√(kμ) = {bound:.4g} N (or c·v0 = '
+                 f'{PAPER_LEGS * PAPER_LEG_DAMPING * float(v):.4g} N when heavily damped); '
+                 f'{PAPER_PEAK_FORCE_N:.4g} N from the legs alone would need μ ≈ {needed:.2g} '
+                 f'kg. The paper\'s peak most likely comes from the ring-ring contact '
+                 f'stiffness, which it does not state; ours is a modelling choice '
+                 f'(config/platform.yaml). ')
+        break
+    text += ('What the paper does claim, and this report checks, is that both models show the '
+             'same peaks and valleys and decay to zero: see the NRMSE column.')
+    return text
+
+
+def write_report(out: Path, content: BagContent, scenarios: list[Scenario],
+                 rows: list[RunMetrics], comparisons: list[Comparison],
+                 figures: dict[str, str]) -> Path:
+    """report.md: what was read, the per-scenario numbers and figures, and the paper beside."""
+    lines = [f'# Docking analysis of `{content.path.name}`', '',
+             f'Bag `{content.path}` ({content.storage}, {len(content.files)} file(s): '
+             f'{", ".join(f.name for f in content.files)}). Tables: [summary.md](summary.md), '
+             f'[summary.csv](summary.csv), [comparison.csv](comparison.csv), '
+             f'[topics.csv](topics.csv), [summary.json](summary.json).', '',
+             'Forces are the docking wrench on the target ring in `target_port` axes (x along '
+             'the docking axis), N; times are sim time from each run\'s start, s. Settling time '
+             f'is when |F| stays within {SETTLE_FRACTION:.0%} of its peak; NRMSE is the rms '
+             'difference from the two-body model normalised by the two-body peak |F|.', '']
+    paper = PAPER_PEAK_FORCE_N
+    for scenario in scenarios:
+        mine = [r for r in rows if r.scenario == scenario.name]
+        lines += [f'## {scenario.name}', '']
+        if scenario.parameters:
+            lines += ['Set by the scenario node: ' + ', '.join(
+                f'`{k}` = {v}' for k, v in sorted(scenario.parameters.items())) + '.', '']
+        if scenario.outcome:
+            lines += [f'Outcome reported by the scenario node: {scenario.outcome}.', '']
+        header = ['model', 'peak |F| (N)', 'paper peak (N)', 'peak time (s)',
+                  'settling time (s)', 'captured', 'final phase', 'dissipated (J)',
+                  'eq (6) expected (J)', 'wrench messages']
+        lines.append(_markdown(header, [
+            (r.model, r.peak_force_n, paper, r.peak_force_time_s, r.settling_time_s,
+             r.captured, r.final_phase, r.dissipated_energy_j, r.expected_dissipated_energy_j,
+             r.wrench_messages) for r in mine]))
+        for c in comparisons:
+            if c.scenario == scenario.name:
+                lines += [f'{c.model} against {c.reference}: NRMSE of the axial force '
+                          f'{c.nrmse_axial:.3%}, of the force vector {c.nrmse_magnitude:.3%} '
+                          f'over {c.samples_compared} samples; peak differs by '
+                          f'{c.peak_difference_pct:+.2f} % and '
+                          f'{c.peak_time_difference_s * 1000:+.1f} ms.', '']
+        if scenario.name in figures:
+            lines += [f'![{scenario.name}]({figures[scenario.name]})', '']
+    lines += ['## Against the paper', '', peak_note(scenarios, rows), '',
+              '## Topics', '', _markdown(TOPIC_FIELDS, topic_rows(content))]
+    if content.notes:
+        lines += ['## Notes', ''] + [f'- {n}' for n in content.notes] + ['']
+    path = out / 'report.md'
+    write_atomic(path, '\n'.join(lines))
+    return path
+

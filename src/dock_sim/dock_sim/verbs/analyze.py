@@ -1,0 +1,42 @@
+"""`dock-sim analyze BAG --out DIR`: the paper's model comparison from a recorded bag."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('bag', type=Path, metavar='BAG',
+                        help='rosbag2 bag directory (mcap or sqlite3, split or not), or one '
+                             '.mcap / .db3 file')
+    parser.add_argument('--out', type=Path, metavar='DIR',
+                        help='directory for report.md, the tables and one PNG per scenario '
+                             '(created; nothing is written elsewhere; default: '
+                             '<bag name>_analysis in the current directory)')
+    parser.add_argument('--reference-decoder', action='store_true',
+                        help='decode wrenches through rosbags one message at a time instead of '
+                             'the vectorised path (slow; for cross-checks)')
+    parser.add_argument('--no-plots', action='store_true', help='write tables and report only')
+
+
+def run(args: argparse.Namespace) -> int:
+    from dock_sim.analysis import analyze
+
+    out = args.out or Path(f'{args.bag.resolve().name}_analysis')
+    result = analyze(args.bag, out, fast=not args.reference_decoder, plots=not args.no_plots)
+    for row in result.runs:
+        print(f'{row.scenario} {row.model:10s} peak {row.peak_force_n:10.1f} N at '
+              f'{row.peak_force_time_s:.3f} s, {row.wrench_messages} wrench messages')
+    for c in result.comparisons:
+        print(f'{c.scenario} {c.model} vs {c.reference}: NRMSE axial {c.nrmse_axial:.3%}')
+    print(f'report: {out / "report.md"}')
+    return 0
+
+
+def main() -> int:
+    """`ros2 run dock_sim analyze BAG --out DIR`: the analyze verb on its own."""
+    from dock_sim.cli import main as cli_main
+
+    return cli_main(['analyze', *sys.argv[1:]])

@@ -1,0 +1,28 @@
+"""`dock-sim replay BAG [--rate R]`: republish a recorded bag on the ROS graph."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('bag', type=Path, metavar='BAG',
+                        help='rosbag2 bag directory (mcap or sqlite3), or one .mcap / .db3 file')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='R',
+                        help='playback speed: recorded time / wall time (default 1.0)')
+    parser.add_argument('--topics', nargs='+', default=[], metavar='TOPIC',
+                        help='replay only these topics (default: every recorded topic)')
+    parser.add_argument('--wait-subscribers', type=float, default=0.0, metavar='SECONDS',
+                        help='before playing, wait up to this long for every topic to have a '
+                             'subscriber (default 0: start at once)')
+    parser.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[], dest='ros_args',
+                        help='the rest of the command line goes to rclpy')
+
+
+def run(args: argparse.Namespace) -> int:
+    from dock_sim.nodes.replay_node import replay
+
+    replay(args.bag, rate=args.rate, topics=args.topics, wait_subscribers=args.wait_subscribers,
+           ros_args=args.ros_args)
+    return 0

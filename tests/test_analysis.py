@@ -1,0 +1,360 @@
+"""Bag analysis: decoding paths, per-run metrics against the core, outputs and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+import dock_bags
+from dock_interfaces_py import names
+from dock_sim import cli
+from dock_sim.analysis import analyze, measure, read_bag
+from dock_sim.analysis.cdr import decode_wrenches, decode_wrenches_reference, encode_wrenches
+from dock_sim.analysis.metrics import PAPER_PEAK_FORCE_N, Comparison, RunMetrics, settling_time
+from dock_sim.core.errors import BagError
+from dock_sim.core.simulation import RunResult
+
+DURATION = 2.0
+# (storage, splits): one mcap file as Jazzy writes by default, split bags as the recorder does.
+LAYOUTS = [('mcap', 1), ('mcap', 2), ('sqlite3', 3)]
+
+
+@pytest.fixture(scope='module')
+def runs() -> dict[str, dict[str, RunResult]]:
+    return dock_bags.core_runs(DURATION)
+
+
+@pytest.fixture(scope='module')
+def messages(runs: dict[str, dict[str, RunResult]]) -> list[dock_bags.Message]:
+    return dock_bags.messages(runs)
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory: pytest.TempPathFactory,
+         messages: list[dock_bags.Message]) -> dict[tuple[str, int], Path]:
+    root = tmp_path_factory.mktemp('bags')
+    return {(storage, splits): dock_bags.write_bag(root / f'{storage}_{splits}', messages,
+                                                   storage, splits)
+            for storage, splits in LAYOUTS}
+
+
+@pytest.fixture(scope='module')
+def analysis(bags: dict[tuple[str, int], Path], tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp('out') / 'report'
+    return analyze(bags[('mcap', 1)], out), out
+
+
+@pytest.mark.parametrize('layout', LAYOUTS, ids=lambda x: f'{x[0]}x{x[1]}')
+def test_fast_path_equals_reference_path(bags: dict[tuple[str, int], Path],
+                                         layout: tuple[str, int]) -> None:
+    fast = read_bag(bags[layout], fast=True)
+    reference = read_bag(bags[layout], fast=False)
+    assert set(fast.wrench) == {'equivalent', 'two_body'}
+    for model, columns in fast.wrench.items():
+        other = reference.wrench[model]
+        assert len(columns) == 2 * int(round(DURATION / 0.001))
+        assert columns.frame_ids == other.frame_ids == (names.PORT_FRAME,)
+        for a, b in zip(columns, other):
+            if isinstance(a, np.ndarray):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
+            else:
+                assert a == b
+
+
+def test_every_layout_reads_the_same(bags: dict[tuple[str, int], Path]) -> None:
+    first = measure(read_bag(bags[LAYOUTS[0]]))
+    for layout in LAYOUTS[1:]:
+        assert measure(read_bag(bags[layout])).runs == first.runs
+
+
+def _messages_with(frame_ids: list[str], little: list[bool]) -> list[bytes]:
+    store = dock_bags.TYPESTORE
+    t = dock_bags.T
+    rng = np.random.default_rng(3)
+    out = []
+    for i, (frame, le) in enumerate(zip(frame_ids, little)):
+        f, m = rng.normal(size=3), rng.normal(size=3)
+        v = t['geometry_msgs/msg/Vector3']
+        msg = t['geometry_msgs/msg/WrenchStamped'](
+            header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+                sec=i, nanosec=999_999_999 - i), frame_id=frame),
+            wrench=t['geometry_msgs/msg/Wrench'](force=v(*f), torque=v(*m)))
+        out.append(bytes(store.serialize_cdr(msg, names.WRENCH_TYPE, little_endian=le)))
+    return out
+
+
+@pytest.mark.parametrize('frame_ids,little', [
+    (['target_port'] * 5, [True] * 5),
+    # Lengths 0..9 cross the 8-byte padding boundary: several raw lengths, and equal raw
+    # lengths with different frame_id lengths.
+    (['', 'a', 'ab', 'abc', 'abcd', 'abcde', 'abcdef', 'abcdefg', 'abcdefgh', 'abcdefghi'],
+     [True] * 10),
+    # Big-endian CDR (encapsulation 00 00) mixed with little-endian in one length group.
+    (['target_port', 'target_port', 'x', 'target_port'], [True, False, False, True]),
+    (['ünïcode', 'target_port', 'ünïcode'], [True, True, True]),
+])
+def test_fast_decoder_handles_layout_variants(frame_ids: list[str], little: list[bool]) -> None:
+    raws = _messages_with(frame_ids, little)
+    times = np.arange(len(raws), dtype=np.int64)
+    fast = decode_wrenches(raws, times)
+    reference = decode_wrenches_reference(raws, times, dock_bags.TYPESTORE)
+    assert [fast.frame_id(i) for i in range(len(raws))] == frame_ids
+    assert fast.frame_ids == reference.frame_ids
+    for a, b in zip(fast, reference):
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+
+
+def test_encoder_round_trips_through_rosbags() -> None:
+    stamp = np.array([0, 1_500_000_000, 12_000_000_001], np.int64)
+    force = np.arange(9.0).reshape(3, 3)
+    raws = encode_wrenches(stamp, force, -force, names.PORT_FRAME)
+    back = decode_wrenches_reference(raws, stamp, dock_bags.TYPESTORE)
+    assert np.array_equal(back.stamp, stamp) and np.array_equal(back.force, force)
+    assert np.array_equal(back.torque, -force) and back.frame_ids == (names.PORT_FRAME,)
+
+
+@pytest.mark.parametrize('raw,why', [
+    (b'\x00\x01\x00\x00' + b'\x00' * 8, 'shorter'),
+    (b'\x07\x07\x00\x00' + b'\x00' * 8 + b'\x01\x00\x00\x00' + b'\x00' * 60, 'encapsulation'),
+    # frame_id length 200 cannot fit in a 76-byte message.
+    (b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\xc8\x00\x00\x00' + b'\x00' * 60, 'does not fit'),
+])
+def test_malformed_wrench_is_a_bag_error(raw: bytes, why: str) -> None:
+    with pytest.raises(BagError, match=why):
+        decode_wrenches([raw], [0], '/x/dock/wrench')
+
+
+def test_metrics_match_the_core(analysis, runs: dict[str, dict[str, RunResult]]) -> None:
+    result, _ = analysis
+    assert [s.name for s in result.scenarios] == [name for name, _ in dock_bags.SCENARIOS]
+    rows = {(r.scenario, r.model): r for r in result.runs}
+    assert len(rows) == 4
+    for (scenario, model), row in rows.items():
+        core = runs[scenario][model]
+        assert row.peak_force_n == pytest.approx(core.peak_force, rel=0.01)
+        assert row.peak_force_time_s == pytest.approx(core.peak_force_time, rel=0.01)
+        assert row.wrench_messages == row.wrench_published == core.steps
+        assert row.captured is core.captured
+        assert row.final_phase == core.phase
+        assert row.dissipated_energy_j == pytest.approx(core.dissipated_energy, rel=1e-12)
+        assert row.expected_dissipated_energy_j == pytest.approx(
+            core.expected_dissipated_energy, rel=1e-12)
+        assert row.frame_id == names.PORT_FRAME
+
+
+def test_equivalent_model_tracks_two_body_at_pitch_zero(analysis) -> None:
+    result, _ = analysis
+    by_scenario = {c.scenario: c for c in result.comparisons}
+    case1 = by_scenario['case1']
+    assert (case1.model, case1.reference) == ('equivalent', 'two_body')
+    assert case1.samples_compared == int(round(DURATION / 0.001))
+    assert case1.nrmse_axial <= 0.02
+    assert case1.nrmse_magnitude <= 0.02
+    # Pitched contact departs from the equivalent model more (REFERENCE.md section 2).
+    assert by_scenario['case2'].nrmse_magnitude > case1.nrmse_magnitude
+
+
+def test_final_status_received_after_the_next_run_began(
+        tmp_path: Path, messages: list[dock_bags.Message],
+        runs: dict[str, dict[str, RunResult]]) -> None:
+    # The recorder takes topics in separate callbacks: a final dock/status may be logged after
+    # the same model's next run has begun. The status's run number still places it.
+    topic = '/two_body/' + names.STATUS_TOPIC
+    wrench = [m.log_time for m in messages if m.topic == '/two_body/' + names.WRENCH_TOPIC]
+    second_start = next(t for prev, t in zip(wrench, wrench[1:]) if t - prev > 10_000_000)
+    final = next(i for i, m in enumerate(messages) if m.topic == topic and any(
+        kv.key == names.STATUS_KEY_PUBLISHED for kv in dock_bags.TYPESTORE.deserialize_cdr(
+            m.data, names.STATUS_TYPE).values))
+    assert messages[final].log_time < second_start
+    moved = list(messages)
+    moved[final] = dock_bags.Message(topic, second_start + 5_000_000, messages[final].data)
+    moved.sort(key=lambda m: m.log_time)
+    bag = dock_bags.write_bag(tmp_path / 'bag', moved)
+    rows = {(r.scenario, r.model): r for r in measure(read_bag(bag)).runs}
+    for scenario in ('case1', 'case2'):
+        assert rows[(scenario, 'two_body')].dissipated_energy_j == pytest.approx(
+            runs[scenario]['two_body'].dissipated_energy, rel=1e-12)
+
+
+def test_settling_time_is_when_force_stays_in_the_band() -> None:
+    t = np.arange(8) * 0.1
+    force = np.array([0.0, 100.0, 50.0, 3.0, 1.0, 2.5, 1.0, 0.5])
+    assert settling_time(t, force) == pytest.approx(0.6)   # last excursion above 2 N at 0.5 s
+    assert settling_time(t, np.array([0, 1, 2, 3, 4, 5, 6, 100.0])) is None
+    assert settling_time(t, np.zeros(8)) is None
+
+
+def test_outputs(analysis) -> None:
+    result, out = analysis
+    written = sorted(p.name for p in out.iterdir())
+    assert written == sorted(['comparison.csv', 'fig_00_case1.png', 'fig_01_case2.png',
+                              'report.md', 'summary.csv', 'summary.json', 'summary.md',
+                              'topics.csv'])
+    assert sorted(p.name for p in result.files) == written
+    with open(out / 'summary.csv', newline='') as handle:
+        reader = csv.DictReader(handle)
+        assert reader.fieldnames == [f.name for f in fields(RunMetrics)]
+        table = list(reader)
+    assert [(r['scenario'], r['model']) for r in table] == [
+        ('case1', 'equivalent'), ('case1', 'two_body'), ('case2', 'equivalent'),
+        ('case2', 'two_body')]
+    assert float(table[0]['peak_force_n']) == result.runs[0].peak_force_n
+    with open(out / 'comparison.csv', newline='') as handle:
+        reader = csv.DictReader(handle)
+        assert reader.fieldnames == [f.name for f in fields(Comparison)]
+        assert len(list(reader)) == 2
+    with open(out / 'topics.csv', newline='') as handle:
+        counts = {r['topic']: int(r['messages']) for r in csv.DictReader(handle)}
+    assert counts['/equivalent/dock/wrench'] == counts['/two_body/dock/wrench'] == 4000
+    assert counts['/dock/scenario'] == 4
+    doc = json.loads((out / 'summary.json').read_text())
+    assert doc['paper']['peak_force_n'] == PAPER_PEAK_FORCE_N
+    assert [r['peak_force_n'] for r in doc['runs']] == [r.peak_force_n for r in result.runs]
+    assert doc['figures'] == {'case1': 'fig_00_case1.png', 'case2': 'fig_01_case2.png'}
+    report = (out / 'report.md').read_text()
+    assert '37500' in report and '3.75e+04' in report
+    assert f'{max(r.peak_force_n for r in result.runs):.4g} N' in report
+    assert '](fig_00_case1.png)' in report and 'NRMSE' in report
+    summary = (out / 'summary.md').read_text()
+    assert summary.count('| case1 |') == 3  # two run rows and one comparison row
+
+
+def test_figures_are_pngs(analysis) -> None:
+    import matplotlib.image
+
+    _, out = analysis
+    for name in ('fig_00_case1.png', 'fig_01_case2.png'):
+        path = out / name
+        assert path.stat().st_size > 10_000
+        image = matplotlib.image.imread(path)
+        assert image.ndim == 3 and image.shape[0] > 300 and image.shape[1] > 500
+        assert image.std() > 0.05  # not a blank canvas
+
+
+def test_analyze_writes_only_into_out(bags: dict[tuple[str, int], Path], tmp_path: Path,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    bag = tmp_path / 'bag'
+    shutil.copytree(bags[('sqlite3', 3)], bag)
+    before = {p: p.stat().st_mtime_ns for p in bag.iterdir()}
+    work = tmp_path / 'cwd'
+    work.mkdir()
+    monkeypatch.chdir(work)
+    analyze(bag, tmp_path / 'out', plots=False)
+    assert {p: p.stat().st_mtime_ns for p in bag.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['bag', 'cwd', 'out']
+    assert not list(work.iterdir())
+
+
+def test_bag_without_metadata_is_read_from_its_files(bags: dict[tuple[str, int], Path],
+                                                     tmp_path: Path) -> None:
+    # A recorder killed before close leaves its closed splits but maybe no metadata.yaml.
+    bag = tmp_path / 'unclosed'
+    shutil.copytree(bags[('mcap', 2)], bag)
+    (bag / 'metadata.yaml').unlink()
+    content = read_bag(bag)
+    assert not content.complete and any('metadata.yaml' in n for n in content.notes)
+    assert measure(content).runs == measure(read_bag(bags[('mcap', 2)])).runs
+
+
+def _empty_bag(path: Path) -> Path:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP):
+        pass
+    return path
+
+
+def _chatter_bag(path: Path) -> Path:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/chatter', names.SCENARIO_TYPE,
+                                     typestore=dock_bags.TYPESTORE)
+        writer.write(conn, 1, dock_bags._string('hello'))
+    return path
+
+
+def _truncated(path: Path, source: Path) -> Path:
+    shutil.copytree(source, path)
+    storage = next(p for p in path.iterdir() if p.suffix == '.mcap')
+    data = storage.read_bytes()
+    storage.write_bytes(data[:len(data) // 2])
+    return path
+
+
+def _dock_topics_no_messages(path: Path) -> Path:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        writer.add_connection('/two_body/dock/wrench', names.WRENCH_TYPE,
+                              typestore=dock_bags.TYPESTORE)
+    return path
+
+
+def _not_a_bag(path: Path) -> Path:
+    path.mkdir()
+    (path / 'notes.txt').write_text('not a bag')
+    return path
+
+
+def _bad_metadata(path: Path, source: Path) -> Path:
+    shutil.copytree(source, path)
+    (path / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    return path
+
+
+@pytest.mark.parametrize('make,message', [
+    (lambda p, b: p / 'missing', 'does not exist'),
+    (lambda p, b: _not_a_bag(p / 'dir'), 'not a rosbag2 bag'),
+    (lambda p, b: (p / 'file.txt', (p / 'file.txt').write_text('x'))[0], 'not a rosbag2 bag'),
+    (lambda p, b: _truncated(p / 'cut', b[('mcap', 1)]), 'truncated or corrupt'),
+    (lambda p, b: _bad_metadata(p / 'meta', b[('mcap', 1)]), 'metadata key is missing'),
+    (lambda p, b: _empty_bag(p / 'empty'), 'empty'),
+    (lambda p, b: _chatter_bag(p / 'chatter'), 'no dock wrench topic'),
+    (lambda p, b: _dock_topics_no_messages(p / 'quiet'), 'hold no messages'),
+], ids=['missing', 'not-a-bag-dir', 'plain-file', 'truncated', 'bad-metadata', 'empty',
+        'no-dock-topics', 'no-wrench-messages'])
+def test_bad_input_is_one_bag_error(tmp_path: Path, bags: dict[tuple[str, int], Path],
+                                    make, message: str, capsys: pytest.CaptureFixture[str]
+                                    ) -> None:
+    path = make(tmp_path, bags)
+    with pytest.raises(BagError, match=message) as caught:
+        read_bag(path)
+    assert str(path) in str(caught.value) and '\n' not in str(caught.value)
+    code = cli.main(['analyze', str(path), '--out', str(tmp_path / 'out')])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith('dock-sim analyze: error: ') and err.count('\n') == 1
+    assert not (tmp_path / 'out').exists()
+
+
+def test_cli_analyze_prints_a_summary(bags: dict[tuple[str, int], Path], tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(['analyze', str(bags[('sqlite3', 3)]), '--out', str(tmp_path / 'o'),
+                     '--no-plots']) == 0
+    out = capsys.readouterr().out
+    assert 'case1 equivalent vs two_body: NRMSE axial' in out
+    assert (tmp_path / 'o' / 'report.md').is_file()
+    assert not list((tmp_path / 'o').glob('*.png'))
+
+
+def test_cli_analyze_defaults_out_to_the_cwd(bags: dict[tuple[str, int], Path],
+                                             tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(['analyze', str(bags[('mcap', 2)]), '--no-plots']) == 0
+    assert (tmp_path / 'mcap_2_analysis' / 'report.md').is_file()
+
+
+def test_analysis_imports_neither_rclpy_nor_the_physics() -> None:
+    code = ('import sys, dock_sim.analysis, dock_sim.analysis.plots, dock_sim.analysis.report, '
+            'dock_sim.analysis.bench, dock_sim.verbs.analyze\n'
+            'bad = [m for m in ("rclpy", "pybullet", "dock_sim.core.simulation", '
+            '"dock_sim.core.platform") if m in sys.modules]\n'
+            'print(bad)')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert done.stdout.strip() == '[]'
