@@ -11,13 +11,15 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import SimConfig, load_sim_config
 from dock_sim.core.scenarios import load_scenarios
-from dock_sim.core import simulation
-from dock_sim.core.simulation import RunResult
+
+if TYPE_CHECKING:
+    from dock_sim.core.simulation import RunResult
 
 SERIES_HEADER = ('t', 'force_x', 'force_y', 'force_z', 'torque_x', 'torque_y', 'torque_z')
 
@@ -99,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_one(config: SimConfig) -> RunResult:
+    # Imported here so that other verbs do not load pybullet just to build the parser.
+    from dock_sim.core import simulation
     return simulation.run(config, keep_series=True)
 
 
