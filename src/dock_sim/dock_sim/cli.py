@@ -10,10 +10,14 @@ from collections.abc import Sequence
 from dock_interfaces_py.errors import InterfaceError
 from dock_sim.core.errors import DockSimError
 
-# verb -> (module in dock_sim.verbs, one-line help). Modules load only when their verb runs.
+# verb -> (module in dock_sim.verbs, one-line help). Every verb module is imported to build
+# the parser, so keep their top-level imports light (no pybullet, rclpy or matplotlib).
 VERBS: dict[str, tuple[str, str]] = {
     'simulate': ('simulate', 'run the headless physics core (no ROS graph)'),
+    'analyze': ('analyze', 'compare the models from a recorded bag: plots, tables, report.md'),
+    'replay': ('replay', 'republish a bag on its original topics with the recorded timing'),
     'params': ('params', 'print every parameter of the graph as a Markdown table'),
+    'sweep': ('sweep', 'run a grid or Monte Carlo dispersion sweep over the docking envelope'),
 }
 
 EXIT_USAGE = 2

@@ -1,0 +1,29 @@
+# APAS-like docking envelope, Monte Carlo: dock-sim sweep config/sweeps/apas.yaml --out sweeps/apas
+# Envelope: SAST APAS-type docking mechanism product sheet (REFERENCE.md section 3): axial
+# closing rate 0.08-0.18 m/s, lateral misalignment <= 0.16 m, pitch/yaw <= 3 deg, angular rates
+# <= 0.6 deg/s; axial contact force <= 20 kN (the summary's load limit). The sheet's lateral
+# rate (<= 0.10 m/s) and roll (<= 5 deg) have no core parameter yet, so they are not dispersed.
+#
+# Size: 64 samples of 3 s simulated take about 30-60 s on 2 cores. The first contact, capture
+# (latches) and the peak docking load all happen within the first second at these speeds;
+# `settled` needs about 8 s, so with 3 s every captured case reports phase "failed" with
+# "captured but not settled within duration": read `captured` and `peak_force_n`.
+# To scale up: raise `samples` (the first 64 draws stay the same: each sample has its own
+# seed), raise fixed.duration to 10.0 to judge settling, add two_body to `models` to pair
+# every sample on both models, and run on more cores with --scheduler tcp://HOST:PORT.
+sweep: apas
+method: monte_carlo
+samples: 64
+seed: 20110103
+models: [equivalent]
+fixed:
+  duration: 3.0
+axes:                                # each drawn uniformly on [min, max]
+  relative_velocity: {min: 0.08, max: 0.18}
+  lateral_offset: {min: -0.16, max: 0.16}
+  pitch_deg: {min: -3.0, max: 3.0}
+  yaw_deg: {min: -3.0, max: 3.0}
+  pitch_rate_deg_s: {min: -0.6, max: 0.6}
+  yaw_rate_deg_s: {min: -0.6, max: 0.6}
+load_limit: 20000.0                  # N, APAS axial contact force limit
+plot_axes: [relative_velocity, pitch_deg]

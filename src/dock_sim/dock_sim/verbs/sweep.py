@@ -1,0 +1,52 @@
+"""`dock-sim sweep`: a grid or Monte Carlo dispersion sweep over the docking envelope."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('spec', type=Path, metavar='SPEC.yaml',
+                        help='sweep spec (examples in config/sweeps/)')
+    parser.add_argument('--out', type=Path, required=True, metavar='DIR',
+                        help='output directory; rerunning into it resumes from its journal')
+    parser.add_argument('--workers', type=int, metavar='N',
+                        help='local worker processes (default: one per core)')
+    parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                        help='run the cases on this Dask distributed scheduler instead')
+    parser.add_argument('--axes', metavar='X,Y',
+                        help='the two envelope-plot axes (default: the spec\'s plot_axes)')
+    parser.add_argument('--load-limit', type=float, metavar='NEWTONS',
+                        help='peak-force limit counted in the summary (default: the spec\'s '
+                             'load_limit, 20000 N = APAS axial contact limit)')
+
+
+def run(args: argparse.Namespace) -> int:
+    # Imported here: the CLI builds every verb's parser, and this one pulls in matplotlib.
+    from dock_sim.sweep.api import run_sweep
+    from dock_sim.sweep.errors import SweepError
+    from dock_sim.sweep.output import summary_markdown
+    from dock_sim.sweep.runner import stderr_progress
+    from dock_sim.sweep.spec import load_spec
+
+    spec = load_spec(args.spec)
+    axes = None
+    if args.axes is not None:
+        names = [n.strip() for n in args.axes.split(',')]
+        if len(names) != 2:
+            raise SweepError(f'--axes: {args.axes!r} rejected; allowed: two names, X,Y')
+        axes = (names[0], names[1])
+    try:
+        outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                            load_limit=args.load_limit, plot_axes=axes,
+                            on_progress=stderr_progress(spec.name))
+    except KeyboardInterrupt:
+        print(f'\ndock-sim sweep: interrupted; finished cases are journalled in {args.out}: '
+              f'rerun the same command to resume', file=sys.stderr)
+        raise
+    sys.stdout.write(summary_markdown(outcome.summary))
+    print(f'\n{outcome.progress.computed} computed, {outcome.progress.resumed} resumed on '
+          f'{outcome.executor}; wrote {", ".join(str(p) for p in outcome.files.values())}')
+    return 1 if outcome.summary['failed'] else 0

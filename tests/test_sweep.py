@@ -1,0 +1,382 @@
+"""`dock-sim sweep`: spec expansion, executor-independent rows, resume, failed cases, errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dock_sim import cli
+from dock_sim.core import simulation
+from dock_sim.core.errors import PhysicsError
+from dock_sim.sweep import JournalError, SpecError, load_spec, parse_spec
+from dock_sim.sweep.api import run_sweep
+from dock_sim.sweep.journal import JOURNAL_NAME, Journal
+from dock_sim.sweep.output import ROWS_CSV, ROWS_PARQUET, SUMMARY_JSON, SUMMARY_MD
+from dock_sim.sweep.plots import CAPTURE_PNG, PEAK_LOAD_PNG
+from dock_sim.sweep.runner import TIMING_COLUMNS, Progress, run_case
+from dock_sim.sweep.spec import MASS_RATIO, sample_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Six cases of half a simulated second (about 0.1 s of CPU each): three Monte Carlo samples
+# over the APAS envelope, each run on both models.
+SMALL = {
+    'sweep': 'small', 'method': 'monte_carlo', 'samples': 3, 'seed': 7,
+    'models': ['equivalent', 'two_body'],
+    'fixed': {'duration': 0.5},
+    'axes': {'relative_velocity': {'min': 0.08, 'max': 0.18},
+             'pitch_deg': {'min': -3.0, 'max': 3.0},
+             'lateral_offset': {'min': -0.05, 'max': 0.05}},
+}
+
+
+def physics(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    """Rows without the columns that time the machine."""
+    return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
+
+
+def write_spec(path: Path, doc: dict[str, object]) -> Path:
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def journal_rows(out: Path) -> list[dict[str, object]]:
+    lines = (out / JOURNAL_NAME).read_text().splitlines()
+    return [json.loads(line) for line in lines[1:]]
+
+
+# --- spec expansion (no simulation) ----------------------------------------------------------
+
+def test_monte_carlo_draws_are_seeded_per_sample_and_stay_in_the_envelope() -> None:
+    spec = parse_spec(SMALL)
+    assert [(c.index, c.sample, dict(c.inputs)['model']) for c in spec.cases] == [
+        (0, 0, 'equivalent'), (1, 0, 'two_body'), (2, 1, 'equivalent'), (3, 1, 'two_body'),
+        (4, 2, 'equivalent'), (5, 2, 'two_body')]
+    for case in spec.cases:
+        inputs, params = case.input_dict(), case.params_dict()
+        assert case.seed == sample_seed(7, case.sample)
+        assert 0.08 <= inputs['relative_velocity'] <= 0.18
+        assert -3.0 <= inputs['pitch_deg'] <= 3.0
+        assert params['relative_velocity'] == inputs['relative_velocity']
+        assert params['model'] == inputs['model'] and params['duration'] == 0.5
+    # Both models of a sample see the same draws; different samples see different ones.
+    assert spec.cases[0].inputs[:-1] == spec.cases[1].inputs[:-1]
+    assert spec.cases[0].inputs[:-1] != spec.cases[2].inputs[:-1]
+    # Same spec, same cases and hash; more samples keep the earlier draws; a new seed does not.
+    assert parse_spec(SMALL).hash == spec.hash
+    grown = parse_spec({**SMALL, 'samples': 5})
+    assert grown.cases[:6] == spec.cases and grown.hash != spec.hash
+    assert parse_spec({**SMALL, 'seed': 8}).cases[0].inputs != spec.cases[0].inputs
+    # Analysis settings are not part of the sweep's identity.
+    assert parse_spec({**SMALL, 'load_limit': 500.0}).hash == spec.hash
+
+
+def test_grid_order_and_mass_ratio_at_fixed_chaser_mass() -> None:
+    spec = parse_spec({'method': 'grid', 'fixed': {'chaser.mass': 5000.0},
+                       'axes': {MASS_RATIO: {'min': 1.0, 'max': 3.0, 'count': 3},
+                                'pitch_deg': {'values': [0, 10]}}})
+    points = [(c.input_dict()[MASS_RATIO], c.input_dict()['pitch_deg']) for c in spec.cases]
+    assert points == [(1.0, 0.0), (1.0, 10.0), (2.0, 0.0), (2.0, 10.0), (3.0, 0.0),
+                      (3.0, 10.0)]  # last axis fastest; whole numbers accepted as doubles
+    base_inertia = (11200.0, 77700.0, 77700.0)   # config/platform.yaml, for 8000 kg
+    for case in spec.cases:
+        ratio, params = case.input_dict()[MASS_RATIO], case.params_dict()
+        assert params['chaser.mass'] == 5000.0
+        assert params['target.mass'] == pytest.approx(ratio * 5000.0)
+        scale = ratio * 5000.0 / 8000.0
+        assert params['target.inertia'] == pytest.approx(tuple(x * scale for x in base_inertia))
+
+
+def test_example_specs_expand(root: Path) -> None:
+    apas = load_spec(root / 'config' / 'sweeps' / 'apas.yaml')
+    idss = load_spec(root / 'config' / 'sweeps' / 'idss.yaml')
+    table2 = load_spec(root / 'config' / 'sweeps' / 'table2.yaml')
+    for spec, v, lateral, angle, rate in ((apas, (0.08, 0.18), 0.16, 3.0, 0.6),
+                                          (idss, (0.05, 0.10), 0.10, 4.0, 0.2)):
+        assert len(spec.cases) == 64
+        for case in spec.cases:
+            p = case.params_dict()
+            assert v[0] <= p['relative_velocity'] <= v[1]
+            assert abs(p['lateral_offset']) <= lateral
+            assert abs(p['pitch_deg']) <= angle and abs(p['yaw_deg']) <= angle
+            assert abs(p['pitch_rate_deg_s']) <= rate and abs(p['yaw_rate_deg_s']) <= rate
+    assert [(c.params_dict()['pitch_deg'], c.params_dict()['model'],
+             c.params_dict()['relative_velocity']) for c in table2.cases] == [
+        (0.0, 'equivalent', 0.4), (0.0, 'two_body', 0.4), (10.0, 'equivalent', 0.4),
+        (10.0, 'two_body', 0.4)]
+
+
+# --- execution ------------------------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def pool_run(tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp('pool')
+    return out, run_sweep(parse_spec(SMALL), out, workers=2)
+
+
+def test_dask_local_cluster_gives_exactly_the_rows_of_the_local_pool(
+        pool_run, tmp_path: Path) -> None:
+    from distributed import Client, LocalCluster
+
+    _, local = pool_run
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        dask = run_sweep(parse_spec(SMALL), tmp_path, client=client)
+    assert dask.executor.startswith('dask cluster') and dask.computed == 6
+    assert [r['case'] for r in local.rows] == [0, 1, 2, 3, 4, 5]
+    assert physics(dask.rows) == physics(local.rows)
+    assert all(r['status'] == 'ok' and r['steps'] == 500 for r in local.rows)
+    assert all(r['wall_time_s'] > 0.0 for r in dask.rows)
+    # The rows are the core's: case 2 rerun here in-process gives its fields exactly.
+    again = run_case(parse_spec(SMALL).cases[2])
+    assert physics([again]) == physics([local.rows[2]])
+
+
+def test_outputs_hold_the_rows_and_the_summary_counts_them(pool_run) -> None:
+    import pyarrow.parquet as pq
+
+    out, outcome = pool_run
+    table = pq.read_table(out / ROWS_PARQUET).to_pylist()
+    assert physics(table) == physics(outcome.rows)
+    assert table[0]['input.model'] == 'equivalent' and table[1]['input.model'] == 'two_body'
+    with (out / ROWS_CSV).open(newline='') as handle:
+        reader = csv.DictReader(handle)
+        records = list(reader)
+    assert reader.fieldnames[:5] == ['case', 'sample', 'seed', 'status', 'reason']
+    assert [float(r['peak_force_n']) for r in records] == [r['peak_force_n']
+                                                           for r in outcome.rows]
+    assert [r['captured'] for r in records] == [str(r['captured']).lower()
+                                                for r in outcome.rows]
+
+    summary = json.loads((out / SUMMARY_JSON).read_text())
+    captured = sum(r['captured'] for r in outcome.rows)
+    worst = max(outcome.rows, key=lambda r: r['peak_force_n'])
+    assert summary['cases'] == 6 and summary['ok'] == 6 and summary['failed'] == 0
+    assert summary['captured'] == captured and summary['capture_rate'] == captured / 6
+    assert summary['load_limit_n'] == 20000.0 and summary['over_load_limit'] == 0
+    assert summary['worst_case']['case'] == worst['case']
+    assert summary['worst_case']['peak_force_n'] == worst['peak_force_n']
+    assert set(summary['by_model']) == {'equivalent', 'two_body'}
+    assert f'case {worst["case"]}' in (out / SUMMARY_MD).read_text()
+    for png in (CAPTURE_PNG, PEAK_LOAD_PNG):
+        assert (out / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_load_limit_is_configurable_without_recomputing(pool_run) -> None:
+    out, outcome = pool_run
+    peaks = sorted(r['peak_force_n'] for r in outcome.rows)
+    limit = (peaks[2] + peaks[3]) / 2.0   # three cases above it
+    again = run_sweep(parse_spec(SMALL), out, workers=1, load_limit=limit,
+                      write_plots=False)
+    assert again.computed == 0 and again.progress.resumed == 6
+    assert again.summary['over_load_limit'] == 3 and again.summary['load_limit_n'] == limit
+
+
+def test_resume_after_an_interrupted_run_recomputes_nothing_finished(pool_run,
+                                                                    tmp_path: Path) -> None:
+    src, first = pool_run
+    lines = (src / JOURNAL_NAME).read_text().splitlines(keepends=True)
+    # Header and two finished rows, then a row cut short mid-write, as a kill leaves it.
+    kept = [json.loads(line)['case'] for line in lines[1:3]]
+    (tmp_path / JOURNAL_NAME).write_text(''.join(lines[:3]) + lines[3][:40])
+    resumed = run_sweep(parse_spec(SMALL), tmp_path, workers=1, write_plots=False)
+    assert resumed.progress.resumed == 2 and resumed.computed == 4
+    assert sorted(r['case'] for r in journal_rows(tmp_path)) == [0, 1, 2, 3, 4, 5]
+    assert physics(resumed.rows) == physics(first.rows)
+    assert {r['case']: r['wall_time_s'] for r in resumed.rows if r['case'] in kept} == {
+        r['case']: r['wall_time_s'] for r in first.rows if r['case'] in kept}  # not rerun
+    done = run_sweep(parse_spec(SMALL), tmp_path, workers=1, write_plots=False)
+    assert done.computed == 0 and len(journal_rows(tmp_path)) == 6
+
+
+def marked_processes(mark: str) -> list[int]:
+    """Pids of live processes whose environment carries `mark` (the sweep and its workers)."""
+    pids = []
+    for entry in Path('/proc').iterdir():
+        try:
+            if entry.name.isdigit() and mark.encode() in (entry / 'environ').read_bytes():
+                status = (entry / 'stat').read_text().rpartition(')')[2].split()[0]
+                if status != 'Z':
+                    pids.append(int(entry.name))
+        except OSError:
+            continue
+    return pids
+
+
+def test_killed_cli_sweep_resumes_where_it_stopped(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path / 'kill.yaml', {**SMALL, 'samples': 10, 'models': ['equivalent'],
+                                               'fixed': {'duration': 1.0}})
+    out = tmp_path / 'out'
+    command = [sys.executable, '-m', 'dock_sim.cli', 'sweep', str(spec), '--out', str(out),
+               '--workers', '1']
+    mark = f'DOCK_SIM_SWEEP_TEST={tmp_path.name}'
+    env = {**os.environ, 'DOCK_SIM_SWEEP_TEST': tmp_path.name}
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / JOURNAL_NAME).is_file() and len(journal_rows(out)) >= 2:
+                break
+            time.sleep(0.02)
+        os.kill(proc.pid, signal.SIGKILL)  # the sweep process only, as an OOM kill would
+        proc.wait(timeout=30)
+        finished = len(journal_rows(out))
+        assert 2 <= finished < 10, 'the sweep should be killed mid-way'
+        # Its pool worker notices and exits on its own instead of idling forever.
+        deadline = time.monotonic() + 10
+        while marked_processes(mark) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert marked_processes(mark) == []
+    finally:
+        for pid in marked_processes(mark):
+            os.kill(pid, signal.SIGKILL)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f'{10 - finished} computed, {finished} resumed' in done.stdout
+    assert sorted(r['case'] for r in journal_rows(out)) == list(range(10))
+    assert '10/10 cases' in done.stderr and 'ETA' in done.stderr  # the progress line
+
+
+def test_failing_cases_are_recorded_with_their_reason_and_the_sweep_goes_on(
+        tmp_path: Path) -> None:
+    spec = parse_spec({
+        'method': 'grid', 'fixed': {'duration': 0.3},
+        # Case 1 is the divergent override: a contact 1000 times stiffer at a 10 ms step.
+        'axes': {'contact.stiffness': {'values': [1.0e6, 1.0e9]},
+                 'time_step': {'values': [0.001, 0.01]}}})
+    outcome = run_sweep(spec, tmp_path, workers=2, write_plots=False)
+    status = {(r['input.contact.stiffness'], r['input.time_step']): r for r in outcome.rows}
+    assert status[(1.0e6, 0.001)]['status'] == 'ok'
+    diverged = status[(1.0e9, 0.01)]
+    assert diverged['status'] == 'failed' and diverged['reason'].startswith('diverged at t=')
+    assert 'energy grew' in diverged['reason'] and diverged['steps'] < 30
+    assert outcome.summary['failed'] == sum(r['status'] == 'failed' for r in outcome.rows) >= 1
+    assert {f['case'] for f in outcome.summary['failed_cases']} == {
+        r['case'] for r in outcome.rows if r['status'] == 'failed'}
+
+
+def test_a_case_that_raises_is_a_failed_row(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(config: object, keep_series: bool = False) -> object:
+        raise PhysicsError('pybullet could not start a DIRECT physics client')
+
+    monkeypatch.setattr(simulation, 'run', broken)
+    row = run_case(parse_spec(SMALL).cases[3])
+    assert row['status'] == 'failed' and row['case'] == 3 and row['input.model'] == 'two_body'
+    assert row['reason'] == 'PhysicsError: pybullet could not start a DIRECT physics client'
+    assert 'peak_force_n' not in row
+
+
+# --- errors ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(('doc', 'expected'), [
+    # A typo in a top-level key is named, with the closest key.
+    ({**SMALL, 'smaples': 3}, "unknown key 'smaples' (did you mean samples?)"),
+    ({**SMALL, 'method': 'random'}, "method: 'random' rejected; allowed: grid, monte_carlo"),
+    # Ranges are the parameter specs' own.
+    ({**SMALL, 'axes': {'pitch_deg': {'min': -45.0, 'max': 3.0}}},
+     'axes.pitch_deg.min: -45.0 (double) rejected; allowed: a double in [-30, 30] deg'),
+    ({**SMALL, 'axes': {'pitch': {'min': 0.0, 'max': 3.0}}},
+     'axes.pitch: unknown parameter (did you mean pitch_deg?)'),
+    ({**SMALL, 'method': 'grid', 'samples': None,
+      'axes': {'pitch_deg': {'min': 0.0, 'max': 3.0}}},
+     'samples: only for monte_carlo'),
+    ({k: v for k, v in SMALL.items() if k != 'samples'} | {'method': 'grid',
+     'axes': {'pitch_deg': {'min': 0.0, 'max': 3.0}}},
+     'axes.pitch_deg.count: None rejected; allowed: an integer in [1, 100000]'),
+    ({**SMALL, 'fixed': {'contact.stiffness': 'stiff'}},
+     "fixed.contact.stiffness: 'stiff' (string) rejected; allowed: a double in [1, 1e+10] N/m"),
+    ({**SMALL, 'models': ['equivalent', 'rigid']},
+     "models: 'rigid' rejected; allowed: equivalent, two_body"),
+    # Consistency across parameters is checked per case, naming it.
+    ({**SMALL, 'axes': {MASS_RATIO: {'min': 0.001, 'max': 0.002}}},
+     'case 0 (mass_ratio='),
+    ({**SMALL, 'plot_axes': ['relative_velocity', 'roll_deg']},
+     "plot_axes: 'roll_deg' rejected"),
+])
+def test_bad_spec_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                         doc: dict[str, object], expected: str) -> None:
+    spec = write_spec(tmp_path / 'bad.yaml', doc)
+    with pytest.raises(SpecError, match=None) as err:
+        load_spec(spec)
+    assert expected in str(err.value) and str(err.value).startswith(f'{spec}: ')
+    assert cli.main(['sweep', str(spec), '--out', str(tmp_path / 'out')]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('dock-sim sweep: error: ')
+    assert expected in lines[0]
+    assert not (tmp_path / 'out').exists()  # nothing written on a bad spec
+
+
+def test_not_yaml_and_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('axes: [unclosed\n')
+    assert cli.main(['sweep', str(bad), '--out', str(tmp_path / 'o')]) == 2
+    assert capsys.readouterr().err == f'dock-sim sweep: error: {bad}: not valid YAML at line 2\n'
+    assert cli.main(['sweep', str(tmp_path / 'none.yaml'), '--out', str(tmp_path)]) == 2
+    assert 'cannot read sweep spec' in capsys.readouterr().err
+
+
+def test_journal_of_another_spec_is_refused(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    other = parse_spec({**SMALL, 'seed': 8})
+    Journal.open(tmp_path, spec_hash=other.hash, cases=6, name='other').close()
+    with pytest.raises(JournalError, match='written for another spec'):
+        Journal.open(tmp_path, spec_hash=parse_spec(SMALL).hash, cases=6, name='small')
+    spec = write_spec(tmp_path / 'small.yaml', SMALL)
+    assert cli.main(['sweep', str(spec), '--out', str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and f'hash {other.hash[:12]}' in err and 'refusing' in err
+    # A held journal is refused as well: one writer per directory.
+    held = Journal.open(tmp_path / 'held', spec_hash='h', cases=1, name='x')
+    with pytest.raises(JournalError, match='another sweep is writing'):
+        Journal.open(tmp_path / 'held', spec_hash='h', cases=1, name='x')
+    held.close()
+
+
+def test_progress_line_reports_rate_and_eta() -> None:
+    line = Progress(total=40, resumed=10, computed=6, failed=1, elapsed=3.0).line('apas')
+    assert line == ('sweep apas: 16/40 cases (10 resumed, 1 failed), 2.00 cases/s, 0:03 '
+                    'elapsed, ETA 0:12')
+    assert Progress(4, 4, 0, 0, 0.5).line('t').endswith('done')
+
+
+def test_bench_measures_cases_per_second() -> None:
+    from dock_sim.sweep.bench import bench_spec, measure_rate
+
+    spec = bench_spec(cases=2, duration=0.05)
+    assert [c.params_dict()['duration'] for c in spec.cases] == [0.05, 0.05]
+    assert 0.0 < measure_rate(spec, 1) < 1.0e4
+
+
+BLOCK_RCLPY = '''
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('rclpy', 'rcl_interfaces', 'rosidl_runtime_py'):
+            raise ImportError(f'{name} is blocked: sweeps must not need ROS')
+sys.meta_path.insert(0, Block())
+import dock_sim.sweep.api, dock_sim.sweep.bench, dock_sim.verbs.sweep
+from dock_sim.sweep import parse_spec
+from dock_sim.sweep.runner import run_case
+spec = parse_spec({'method': 'grid', 'fixed': {'duration': 0.05},
+                   'axes': {'pitch_deg': {'values': [0.0]}}})
+assert run_case(spec.cases[0])['steps'] == 50
+assert not any(m.split('.')[0] == 'rclpy' for m in sys.modules)
+print('ok')
+'''
+
+
+def test_sweeps_run_with_rclpy_blocked() -> None:
+    done = subprocess.run([sys.executable, '-c', BLOCK_RCLPY], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith('ok')
