@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/sweeps', glob('config/sweeps/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -23,6 +24,11 @@ setup(
         'console_scripts': [
             'dock-sim = dock_sim.cli:main',
             'simulate = dock_sim.cli:simulate_main',
+            'analyze = dock_sim.verbs.analyze:main',
+            'replay = dock_sim.nodes.replay_node:main',
+            'recorder_node = dock_sim.nodes.recorder_node:main',
+            'physics_node = dock_sim.nodes.physics_node:main',
+            'scenario_node = dock_sim.nodes.scenario_node:main',
         ],
     },
 )

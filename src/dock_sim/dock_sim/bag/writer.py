@@ -1,0 +1,233 @@
+"""A rosbag2 bag written as closed splits, so a crash loses at most the split being written."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.typesys import Stores, TypesysError, get_typestore
+
+from dock_sim.bag import metadata
+from dock_sim.core.errors import BagError
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection, Qos
+    from rosbags.rosbag2.metadata import Metadata
+    from rosbags.typesys.store import Typestore
+
+# rosbag2 Jazzy writes metadata version 9.
+BAG_VERSION = 9
+STORAGES: dict[str, StoragePlugin] = {
+    'mcap': StoragePlugin.MCAP,
+    'sqlite3': StoragePlugin.SQLITE3,
+}
+# The split being written lives here until it is closed; readers never look inside.
+OPEN_DIR = '.recording'
+# Names a bag directory may hold; only such a directory is replaced on overwrite.
+_BAG_SUFFIXES = ('.mcap', '.db3', '.yaml', '.tmp')
+
+
+class TopicSpec(NamedTuple):
+    """One recorded topic, as rosbag2 describes it."""
+
+    topic: str
+    msgtype: str
+    offered_qos: tuple[Qos, ...]
+
+
+def prepare_output(path: Path, *, overwrite: bool) -> None:
+    """Create an empty bag directory, replacing an earlier bag only when asked to.
+
+    Raises:
+        BagError: the path exists (and overwrite is off, or it is not a bag), or it cannot be
+            created.
+    """
+    if path.exists() or path.is_symlink():
+        if not overwrite:
+            raise BagError(f'output {path} exists; remove it or set overwrite:=true')
+        if not path.is_dir() or path.is_symlink():
+            raise BagError(f'output {path} exists and is not a bag directory; not replacing it')
+        strays = sorted(p.name for p in path.iterdir()
+                        if p.name != OPEN_DIR and not p.name.endswith(_BAG_SUFFIXES))
+        if strays:
+            raise BagError(f'output {path} holds {strays[0]!r}, so it is not a bag; '
+                           'not replacing it')
+        try:
+            shutil.rmtree(path)
+        except OSError as err:
+            raise BagError(f'cannot remove old bag {path}: {err.strerror}') from err
+    try:
+        (path / OPEN_DIR).mkdir(parents=True)
+    except OSError as err:
+        raise BagError(f'cannot create bag directory {path}: {err.strerror}') from err
+
+
+class SplitWriter:
+    """Writes one rosbag2 bag as `<bag>_0.<ext>`, `<bag>_1.<ext>`, ... plus metadata.yaml.
+
+    rosbags' Writer makes one storage file per bag and leaves nothing readable before close(),
+    so each split is a bag of its own, written under `.recording/`. Closing a split moves its
+    file into the bag directory and rewrites metadata.yaml to list every closed split, so the
+    directory is a readable bag at every moment after the first split closes.
+
+    Not thread-safe: rosbags' SQLite storage must be used from the thread that opened it.
+
+    Args:
+        path: The bag directory; `prepare_output` must have created it.
+        storage: 'mcap' or 'sqlite3'.
+        split_duration: Wall seconds of messages per split, counted from a split's first message.
+        typestore: Message definitions; ROS 2 Jazzy's by default.
+
+    Raises:
+        BagError: unknown storage, unprepared directory, or the first split cannot be opened.
+    """
+
+    def __init__(self, path: Path, *, storage: str, split_duration: float,
+                 typestore: Typestore | None = None) -> None:
+        if storage not in STORAGES:
+            raise BagError(f'storage {storage!r} unknown; allowed: {", ".join(STORAGES)}')
+        if not (path / OPEN_DIR).is_dir():
+            raise BagError(f'bag directory {path} was not prepared')
+        self.path = path
+        self._plugin = STORAGES[storage]
+        self._split_ns = int(split_duration * 1e9)
+        self._typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
+        self._definitions: dict[str, tuple[str, str]] = {}
+        self._topics: list[TopicSpec] = []
+        self._closed: list[Metadata] = []
+        self._index = 0
+        self._writer = self._open_split(0)
+        self._connections: list[Connection] = []
+        self._first_write_ns: int | None = None
+        self._written = 0
+        self._open = True
+
+    @property
+    def topics(self) -> tuple[TopicSpec, ...]:
+        return tuple(self._topics)
+
+    @property
+    def closed_splits(self) -> int:
+        """How many splits metadata.yaml lists."""
+        return len(self._closed)
+
+    def add_topic(self, spec: TopicSpec) -> int:
+        """Start recording a topic in the open split and every later one.
+
+        Returns:
+            The index to pass to `write`: topics are numbered in the order they are added.
+
+        Raises:
+            BagError: the message type is not in the typestore, or the topic is already added.
+        """
+        if any(t.topic == spec.topic for t in self._topics):
+            raise BagError(f'topic {spec.topic} is already recorded')
+        if spec.msgtype not in self._definitions:
+            try:
+                msgdef, _ = self._typestore.generate_msgdef(spec.msgtype, ros_version=2)
+                rihs01 = self._typestore.hash_rihs01(spec.msgtype)
+            except TypesysError:
+                raise BagError(f'message type {spec.msgtype!r} of {spec.topic} is not in '
+                               'the typestore') from None
+            self._definitions[spec.msgtype] = (msgdef, rihs01)
+        self._connections.append(self._add_connection(self._writer, spec))
+        self._topics.append(spec)
+        return len(self._topics) - 1
+
+    def write(self, topic: int, timestamp: int, data: bytes) -> None:
+        """Write one serialized (CDR) message with its bag timestamp in nanoseconds.
+
+        Raises:
+            BagError: the storage cannot be written (a full disk, say).
+        """
+        try:
+            self._writer.write(self._connections[topic], timestamp, data)
+        except (WriterError, OSError) as err:
+            raise BagError(f'cannot write split {self._index} of {self.path}: {err}') from err
+        self._written += 1
+
+    def maybe_split(self) -> bool:
+        """Close the open split once its first message is split_duration old, and open the next.
+
+        Returns:
+            Whether a split was closed.
+
+        Raises:
+            BagError: the split could not be closed or the next one opened.
+        """
+        if not self._written:
+            return False
+        now = time.monotonic_ns()
+        if self._first_write_ns is None:
+            self._first_write_ns = now
+            return False
+        if now - self._first_write_ns < self._split_ns:
+            return False
+        self._close_split(self._writer, self._index)
+        self._index += 1
+        self._writer = self._open_split(self._index)
+        self._connections = [self._add_connection(self._writer, t) for t in self._topics]
+        self._written = 0
+        self._first_write_ns = None
+        return True
+
+    def close(self) -> Metadata:
+        """Close the open split and write the final metadata.yaml.
+
+        A last split without messages is dropped, unless it is the only one.
+
+        Returns:
+            The bag's metadata.
+
+        Raises:
+            BagError: the split could not be closed; the splits closed before stay readable.
+        """
+        if not self._open:
+            raise BagError(f'bag {self.path} is already closed')
+        self._open = False
+        if self._written or not self._closed:
+            self._close_split(self._writer, self._index)
+        else:
+            self._writer.abort()
+            shutil.rmtree(self._split_dir(self._index), ignore_errors=True)
+        shutil.rmtree(self.path / OPEN_DIR, ignore_errors=True)
+        return metadata.merge(self._closed)
+
+    def abort(self) -> None:
+        """Stop without closing the open split; metadata.yaml keeps the closed splits."""
+        if self._open:
+            self._open = False
+            self._writer.abort()
+
+    def _split_dir(self, index: int) -> Path:
+        return self.path / OPEN_DIR / f'{self.path.name}_{index}'
+
+    def _open_split(self, index: int) -> Writer:
+        # The storage file takes its name from the directory: <bag>_<index>.<ext>.
+        writer = Writer(self._split_dir(index), version=BAG_VERSION, storage_plugin=self._plugin)
+        try:
+            writer.open()
+        except (WriterError, OSError) as err:
+            raise BagError(f'cannot open split {index} of {self.path}: {err}') from err
+        return writer
+
+    def _add_connection(self, writer: Writer, spec: TopicSpec) -> Connection:
+        msgdef, rihs01 = self._definitions[spec.msgtype]
+        return writer.add_connection(spec.topic, spec.msgtype, msgdef=msgdef, rihs01=rihs01,
+                                     offered_qos_profiles=list(spec.offered_qos))
+
+    def _close_split(self, writer: Writer, index: int) -> None:
+        directory = self._split_dir(index)
+        try:
+            writer.close()
+            split = metadata.read_split(directory)
+            for name in split['relative_file_paths']:
+                (directory / name).replace(self.path / name)
+            shutil.rmtree(directory)
+        except (WriterError, OSError) as err:
+            raise BagError(f'cannot close split {index} of {self.path}: {err}') from err
+        self._closed.append(split)
+        metadata.write(self.path, metadata.merge(self._closed))

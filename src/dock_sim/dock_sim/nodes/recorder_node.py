@@ -1,0 +1,414 @@
+"""recorder_node: records the graph's dock topics into a split rosbag2 bag, losing nothing."""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+from contextlib import ExitStack
+from dataclasses import dataclass, replace
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import rclpy
+from rclpy.callback_groups import CallbackGroup
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+
+from dock_interfaces_py import names
+from dock_interfaces_py.errors import ParameterValueError
+from dock_interfaces_py.params import RECORDER_NODE_PARAMS, ParamType, Value
+from dock_interfaces_py.qos import Durability, History, QosSpec, Reliability, TOPIC_QOS
+from dock_interfaces_py.ros import descriptor, qos_profile, ros_default
+from dock_sim.bag import metadata
+from dock_sim.bag.background import Batch, BackgroundWriter
+from dock_sim.bag.writer import TopicSpec, prepare_output
+from dock_sim.core.errors import BagError
+
+# The recorder's reader queues: the contract's reliability and durability, but deeper than the
+# publishers' 1000. DDS fills them from its own threads, so they hold what the Python take loop
+# has not reached yet (several publishers at once, CPU contention, GC pauses). Fast DDS keeps at
+# most 5000 samples per reader (its default resource limit) whatever the depth; asking for more
+# makes a full queue refuse new samples, which a reliable writer resends while its history still
+# holds them, instead of overwriting the oldest unread ones.
+READER_DEPTH = 50_000
+# Messages taken from one subscription before the loop moves to the next, so one fast topic
+# cannot keep the others waiting.
+TAKE_BATCH = 250
+# While messages flow, a pass that finds none sleeps this long so the next one takes a batch:
+# waking from a wait set for every message costs more than the message.
+STREAM_PAUSE_S = 0.001
+# Messages count as flowing for this long after the last one.
+STREAMING_S = 0.1
+# How long the loop blocks in a wait set when no subscription has data: bounds the reaction
+# time to a signal and to new publishers while the graph is idle.
+IDLE_WAIT_NS = 20_000_000
+DISCOVERY_PERIOD_S = 0.25
+# Parameter and type-description services are answered this often.
+SERVICE_PERIOD_S = 0.1
+# After a stop signal, what DDS received before it is still taken, unless that takes longer.
+DRAIN_TIMEOUT_S = 30.0
+
+
+class _TakenByRecorder(CallbackGroup):
+    """Keeps the executor off the recorded subscriptions: the recorder takes them itself.
+
+    An executor dispatches a few thousand messages a second; taking straight from the
+    subscription handles reaches tens of thousands.
+    """
+
+    def can_execute(self, entity: Any) -> bool:
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        pass
+
+
+def _never_called(_: object) -> None:
+    raise AssertionError('recorded subscriptions are taken directly, not through callbacks')
+
+
+@dataclass
+class _Recorded:
+    topic: str
+    subscription: Any
+    msg_type: type
+    index: int
+    taken: int = 0
+
+
+class StopFlag:
+    """Set by SIGINT or SIGTERM; the take loop checks it between batches.
+
+    A flag instead of KeyboardInterrupt: an exception raised inside rosbags' write would leave
+    a half-written record in the open split.
+    """
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self.at_ns = 0  # system time of the signal, the clock DDS stamps receptions with
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self._handle)
+        signal.signal(signal.SIGTERM, self._handle)
+
+    def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        if self.signal is None:
+            self.signal, self.at_ns = signum, time.time_ns()
+
+
+class RecorderNode(Node):
+    """Subscribes to the dock topics as their publishers appear and writes them to a bag.
+
+    Messages are taken straight from the subscription handles by `record`, stamped with their
+    receive time and written as raw CDR by a writer thread, in splits of `split_duration`.
+    SIGINT or SIGTERM ends `record`; `finish` then closes the bag. After SIGKILL the bag
+    directory holds every split closed so far, listed in metadata.yaml; lost are the open
+    split (under split_duration of messages, left unreadable in `.recording/`) and whatever
+    the writer thread had queued but not written.
+
+    Raises:
+        ParameterValueError: a parameter is rejected by its spec.
+        BagError: the output directory exists (without overwrite) or cannot be created.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(names.RECORDER_NODE)
+        values = self._declare_parameters()
+        self._wanted = frozenset(self._resolve(str(t)) for t in values['topics'])
+        output = Path(str(values['output'])).expanduser().absolute()
+        prepare_output(output, overwrite=bool(values['overwrite']))
+        self._bag = BackgroundWriter(output, storage=str(values['storage']),
+                                     split_duration=float(values['split_duration']))
+        self._taken_group = _TakenByRecorder()
+        self._recorded: list[_Recorded] = []
+        self._seen: set[str] = set()
+        self._service_executor = SingleThreadedExecutor(context=self.context)
+        self._service_executor.add_node(self)
+        topics = ', '.join(sorted(self._wanted)) or 'every dock topic'
+        self.get_logger().info(f'recording {topics} to {output} ({values["storage"]}, '
+                               f'{values["split_duration"]:g} s splits)')
+
+    def record(self, stop: StopFlag) -> None:
+        """Take messages until `stop` is set, then every message DDS received before that.
+
+        Raises:
+            BagError: the writer thread failed.
+        """
+        next_discovery = next_services = last_taken = 0.0
+        while not stop and self.context.ok():
+            if self._bag.error is not None:
+                raise self._bag.error
+            taken = self._take_all()
+            now = time.monotonic()
+            if taken:
+                last_taken = now
+            if now >= next_discovery:
+                self._discover()
+                next_discovery = now + DISCOVERY_PERIOD_S
+            if now >= next_services:
+                self._service_executor.spin_once(timeout_sec=0)
+                next_services = now + SERVICE_PERIOD_S
+            if not taken:
+                if now - last_taken < STREAMING_S:
+                    time.sleep(STREAM_PAUSE_S)
+                else:
+                    self._wait_for_messages(IDLE_WAIT_NS)
+        if self.context.ok():
+            self._drain(stop.at_ns or time.time_ns(), time.monotonic() + DRAIN_TIMEOUT_S)
+
+    def finish(self) -> dict[str, int]:
+        """Close the bag and log what it holds.
+
+        Returns:
+            Messages per topic in the bag.
+
+        Raises:
+            BagError: the last split could not be written; earlier splits stay readable.
+        """
+        bag = self._bag.close()
+        counts = metadata.topic_counts(bag)
+        log = self.get_logger()
+        for rec in self._recorded:
+            in_bag = counts.get(rec.topic, 0)
+            log.info(f'{rec.topic}: {in_bag} messages')
+            if in_bag != rec.taken:
+                log.error(f'{rec.topic}: took {rec.taken} messages but the bag holds {in_bag}')
+        for topic in sorted(self._wanted - self._seen):
+            log.warning(f'{topic}: no publisher appeared, not recorded')
+        log.info(f'{bag["message_count"]} messages in {len(bag["files"])} split(s) '
+                 f'in {self._bag.path}')
+        return counts
+
+    def destroy_node(self) -> None:
+        self._service_executor.shutdown(timeout_sec=1.0)
+        super().destroy_node()
+
+    def _declare_parameters(self) -> dict[str, Value]:
+        values: dict[str, Value] = {}
+        for spec in RECORDER_NODE_PARAMS:
+            if spec.type is ParamType.STRING_ARRAY and not spec.default:
+                # rclpy types an empty list as a byte array; declare the type alone instead.
+                param = self.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY,
+                                               descriptor(spec))
+            else:
+                param = self.declare_parameter(spec.name, ros_default(spec), descriptor(spec))
+            value = spec.default if param.value is None else param.value
+            values[spec.name] = spec.validate(value)
+        return values
+
+    def _resolve(self, topic: str) -> str:
+        try:
+            return self.resolve_topic_name(topic)
+        except RuntimeError as err:  # rclpy's RCLError: rcl rejected the name
+            reason = str(err).split(', at ')[0]
+            raise ParameterValueError('topics', f'{topic!r} rejected: {reason}') from None
+
+    def _wants(self, topic: str) -> bool:
+        if self._wanted:
+            return topic in self._wanted
+        return _dock_topic(topic) is not None
+
+    def _discover(self) -> None:
+        for topic, _types in self.get_topic_names_and_types():
+            if topic in self._seen or not self._wants(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # only subscribers so far: no offered QoS to record yet
+            self._seen.add(topic)
+            self._subscribe(topic, publishers)
+
+    def _subscribe(self, topic: str, publishers: list[TopicEndpointInfo]) -> None:
+        log = self.get_logger()
+        msgtypes = sorted({p.topic_type for p in publishers})
+        contract = _dock_topic(topic)
+        if len(msgtypes) != 1:
+            log.error(f'{topic}: publishers disagree on the type ({", ".join(msgtypes)}); '
+                      'not recorded')
+            return
+        msgtype = msgtypes[0]
+        if contract is not None and msgtype != names.TOPIC_TYPES[contract]:
+            log.error(f'{topic}: type {msgtype}, expected {names.TOPIC_TYPES[contract]}; '
+                      'not recorded')
+            return
+        try:
+            msg_class = _message_class(msgtype)
+        except (ImportError, AttributeError, ValueError):
+            log.error(f'{topic}: message type {msgtype} is not installed; not recorded')
+            return
+        offered = tuple(bag_qos(p.qos_profile) for p in publishers)
+        spec = TOPIC_QOS[contract] if contract is not None else _adapted_qos(publishers)
+        spec = replace(spec, history=History.KEEP_LAST, depth=max(spec.depth, READER_DEPTH))
+        subscription = self.create_subscription(
+            msg_class, topic, _never_called, qos_profile(spec), raw=True,
+            callback_group=self._taken_group)
+        index = self._bag.add_topic(TopicSpec(topic, msgtype, offered))
+        self._recorded.append(_Recorded(topic, subscription, msg_class, index))
+        log.info(f'recording {topic} ({msgtype}, {len(publishers)} publisher(s))')
+
+    def _take_all(self) -> int:
+        batch: Batch = []
+        append = batch.append
+        now = time.time_ns
+        for rec in self._recorded:
+            handle = rec.subscription.handle
+            take = handle.take_message
+            msg_type, index, before = rec.msg_type, rec.index, len(batch)
+            with handle:
+                for _ in range(TAKE_BATCH):
+                    taken = take(msg_type, True)
+                    if taken is None:
+                        break
+                    # Bag time is the recorder's receive time, as rosbag2 records it.
+                    append((index, now(), taken[0]))
+            rec.taken += len(batch) - before
+        if batch:
+            self._bag.put(batch)
+        return len(batch)
+
+    def _drain(self, until_ns: int, deadline: float) -> None:
+        """Take from each subscription until its queue is empty or a message arrived later."""
+        pending = list(self._recorded)
+        while pending and time.monotonic() < deadline:
+            batch: Batch = []
+            for rec in list(pending):
+                handle = rec.subscription.handle
+                before = len(batch)
+                with handle:
+                    for _ in range(TAKE_BATCH):
+                        taken = handle.take_message(rec.msg_type, True)
+                        if taken is None:
+                            pending.remove(rec)
+                            break
+                        batch.append((rec.index, time.time_ns(), taken[0]))
+                        # rmw's reception time, on the system clock.
+                        if taken[1]['received_timestamp'] > until_ns:
+                            pending.remove(rec)
+                            break
+                rec.taken += len(batch) - before
+            if batch:
+                self._bag.put(batch)
+
+    def _wait_for_messages(self, timeout_ns: int) -> None:
+        if not self._recorded:
+            time.sleep(timeout_ns / 1e9)
+            return
+        with ExitStack() as stack:
+            handles = [rec.subscription.handle for rec in self._recorded]
+            for handle in handles:
+                stack.enter_context(handle)
+            stack.enter_context(self.context.handle)
+            wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, self.context.handle)
+            wait_set.clear_entities()
+            for handle in handles:
+                wait_set.add_subscription(handle)
+            wait_set.wait(timeout_ns)
+
+
+def _dock_topic(topic: str) -> str | None:
+    """The contract name (`dock/wrench`, `/clock`, ...) a graph topic is, in any namespace."""
+    for name in names.TOPIC_TYPES:
+        if topic == name if name.startswith('/') else topic.endswith('/' + name):
+            return name
+    return None
+
+
+def _message_class(msgtype: str) -> type:
+    package, kind, name = msgtype.split('/')
+    module = importlib.import_module(f'{package}.{kind}')
+    cls: type = getattr(module, name)
+    return cls
+
+
+def _adapted_qos(publishers: list[TopicEndpointInfo]) -> QosSpec:
+    """For a topic outside the contract: reliable and latched only if every publisher is."""
+    profiles = [p.qos_profile for p in publishers]
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
+    return QosSpec(Reliability.RELIABLE if reliable else Reliability.BEST_EFFORT,
+                   Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE,
+                   History.KEEP_LAST, READER_DEPTH)
+
+
+def bag_qos(profile: QoSProfile) -> Qos:
+    """A publisher's offered QoS in the form rosbag2 writes to offered_qos_profiles.
+
+    DDS discovery does not carry history and depth, so they arrive as unknown and 0, exactly
+    as `ros2 bag record` stores them; infinite durations become rmw's 9223372036 s 854775807 ns.
+    """
+    return Qos(
+        history=QosHistory[HistoryPolicy(profile.history).name],
+        depth=profile.depth,
+        reliability=QosReliability[ReliabilityPolicy(profile.reliability).name],
+        durability=QosDurability[DurabilityPolicy(profile.durability).name],
+        deadline=_qos_time(profile.deadline),
+        lifespan=_qos_time(profile.lifespan),
+        liveliness=QosLiveliness[LivelinessPolicy(profile.liveliness).name],
+        liveliness_lease_duration=_qos_time(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )
+
+
+def _qos_time(duration: Duration) -> QosTime:
+    sec, nsec = divmod(duration.nanoseconds, 1_000_000_000)
+    return QosTime(sec, nsec)
+
+
+def main(args: list[str] | None = None) -> int:
+    try:
+        # rclpy's own handlers would raise KeyboardInterrupt or shut the context down mid-write.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as err:  # rclpy's RCLError: --ros-args that rcl cannot parse
+        print(f'{names.RECORDER_NODE}: error: {str(err).split(", at ")[0]}', file=sys.stderr)
+        return 2
+    stop = StopFlag()
+    stop.install()
+    code = 0
+    try:
+        node = RecorderNode()
+    except (BagError, ParameterValueError, InvalidParameterValueException,
+            InvalidParameterTypeException) as err:
+        print(f'{names.RECORDER_NODE}: error: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    failure: BagError | None = None
+    try:
+        try:
+            node.record(stop)
+        except BagError as err:
+            failure = err
+        finally:
+            try:
+                node.finish()
+            except BagError as err:
+                failure = failure or err
+        if failure is not None:
+            node.get_logger().error(str(failure))
+            code = 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,442 @@
+"""Test harness: ROS graphs of real node processes, each on its own DDS domain, torn down whole.
+
+    with Graph(tmp_path) as graph:
+        graph.physics_node(real_time_factor=0.0)
+        client = graph.client()            # an rclpy node in this process, same domain
+        client.trigger('/physics_node/start')
+
+Each Graph reserves a ROS_DOMAIN_ID in 1..101 that no participant on this host uses, with a
+lock file (so concurrent test runs never share one), keeps discovery on this host, and starts
+every process in its own session. `close` stops them (SIGINT, then SIGKILL), and `leftovers`
+finds any process still carrying the graph's token in its environment. Run as a script, this
+module is a topic echo:
+`python tests/graph.py echo [--times N] [--timeout S] TOPIC...` prints one JSON line per message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import array
+import fcntl
+import importlib
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParametersAtomically
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from std_srvs.srv import Trigger
+
+from dock_interfaces_py import names
+from dock_interfaces_py.qos import TOPIC_QOS
+from dock_interfaces_py.ros import qos_profile
+
+ROOT = Path(__file__).resolve().parents[1]
+PLATFORM_YAML = ROOT / 'config' / 'platform.yaml'
+SCENARIOS_YAML = ROOT / 'config' / 'scenarios.yaml'
+DOMAINS = range(1, 102)      # ROS_DOMAIN_IDs safe from the Linux ephemeral port range
+STOP_TIMEOUT = 5.0           # s from SIGINT to SIGKILL
+_graphs = itertools.count()
+_clients = itertools.count()  # rosout wants node names unique within a process
+
+
+class GraphError(AssertionError):
+    """A bounded wait ran out; the message says what was awaited and shows the process logs."""
+
+
+def domains_in_use() -> set[int]:
+    """Domains with a DDS participant on this host, by the UDP ports their participants bind.
+
+    RTPS gives domain d the ports 7400 + 250 d + [0, 250); this catches graphs started by
+    anyone, not only through this harness.
+    """
+    used = set()
+    for table in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            port = int(row.split()[1].rsplit(':', 1)[1], 16)
+            if port >= 7400:
+                used.add((port - 7400) // 250)
+    return used
+
+
+def reserve_domain() -> tuple[int, IO[str]]:
+    """Lock a free ROS_DOMAIN_ID; the lock lasts as long as the returned file is open."""
+    lock_dir = Path(tempfile.gettempdir()) / 'dock_sim_ros_domains'
+    lock_dir.mkdir(exist_ok=True)
+    start = os.getpid() * 7 + next(_graphs)
+    busy = domains_in_use()
+    for k in range(len(DOMAINS)):
+        domain = DOMAINS[(start + k) % len(DOMAINS)]
+        if domain in busy:
+            continue
+        lock = open(lock_dir / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        return domain, lock
+    raise GraphError(f'no free ROS_DOMAIN_ID in {DOMAINS.start}..{DOMAINS.stop - 1}')
+
+
+def ros_arg(value: object) -> str:
+    """A value in the YAML form `-p name:=value` parses back to the same ROS type."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(ros_arg(v) for v in value) + ']'
+    return str(value)
+
+
+def message_to_plain(msg: Any) -> Any:
+    """A message as JSON-ready dicts and lists (what `ros2 topic echo` shows)."""
+    if hasattr(msg, 'get_fields_and_field_types'):
+        return {f: message_to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
+    if isinstance(msg, bytes):  # byte and octet fields, e.g. DiagnosticStatus.level
+        return msg[0] if len(msg) == 1 else list(msg)
+    if isinstance(msg, array.array) or hasattr(msg, 'tolist'):  # numpy arrays and scalars
+        return msg.tolist()
+    if isinstance(msg, (list, tuple)):
+        return [message_to_plain(v) for v in msg]
+    return msg
+
+
+def topic_spec(topic: str) -> tuple[type, Any]:
+    """Message class and QoS of a dock topic, also when it sits in a namespace."""
+    for name, type_name in names.TOPIC_TYPES.items():
+        if topic == name or topic.endswith('/' + name.lstrip('/')):
+            package, _, cls = type_name.split('/')
+            msg_type = getattr(importlib.import_module(f'{package}.msg'), cls)
+            return msg_type, qos_profile(TOPIC_QOS[name])
+    raise GraphError(f'{topic}: not a dock topic ({", ".join(names.TOPIC_TYPES)})')
+
+
+def messages(lines: Sequence[dict[str, Any]], *topics: str) -> list[dict[str, Any]]:
+    """The messages of an echo's JSON lines that came on one of `topics`."""
+    return [ln['msg'] for ln in lines if 'msg' in ln and ln['topic'] in topics]
+
+
+class NodeProcess:
+    """One process of the graph, with its stdout and stderr in files."""
+
+    def __init__(self, name: str, argv: Sequence[str], env: Mapping[str, str],
+                 workdir: Path) -> None:
+        self.name = name
+        self.argv = list(argv)
+        self.stdout_path = workdir / f'{name}.stdout'
+        self.stderr_path = workdir / f'{name}.stderr'
+        with open(self.stdout_path, 'wb') as out, open(self.stderr_path, 'wb') as err:
+            self.popen = subprocess.Popen(self.argv, stdout=out, stderr=err, env=dict(env),
+                                          cwd=ROOT, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def stdout(self) -> str:
+        return self.stdout_path.read_text(errors='replace')
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(errors='replace')
+
+    def json_lines(self) -> list[dict[str, Any]]:
+        """Complete JSON lines printed so far (the last line may still be half written)."""
+        lines = []
+        for line in self.stdout().splitlines(keepends=True):
+            if line.endswith('\n') and line.startswith('{'):
+                lines.append(json.loads(line))
+        return lines
+
+    def wait(self, timeout: float) -> int:
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            raise GraphError(f'{self.name} still running after {timeout:g} s\n'
+                             + self.logs()) from None
+
+    def stop(self) -> None:
+        """SIGINT the process group (the node's clean shutdown path), SIGKILL if it lingers."""
+        if self.popen.poll() is None:
+            self._signal(signal.SIGINT)
+            try:
+                self.popen.wait(STOP_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                pass
+        self._signal(signal.SIGKILL)  # also whatever the process group still holds
+        self.popen.wait(STOP_TIMEOUT)
+
+    def _signal(self, sig: signal.Signals) -> None:
+        try:
+            os.killpg(self.popen.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def logs(self) -> str:
+        return (f'--- {self.name} (pid {self.pid}, rc {self.popen.poll()}) stderr:\n'
+                f'{self.stderr()[-4000:]}\n--- stdout:\n{self.stdout()[-2000:]}')
+
+
+class Client:
+    """An rclpy node in the test process, on the graph's domain, for service calls."""
+
+    def __init__(self, domain: int, name: str = 'test_client') -> None:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def call(self, srv_type: Any, service: str, request: Any, timeout: float = 10.0) -> Any:
+        client = self.node.create_client(srv_type, service)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise GraphError(f'{service} not available after {timeout:g} s')
+            future = client.call_async(request)
+            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+            if not future.done():
+                raise GraphError(f'{service} did not answer within {timeout:g} s')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def subscribe(self, topic: str) -> list[dict[str, Any]]:
+        """Collect a dock topic's messages, as plain dicts, while this client spins."""
+        msg_type, qos = topic_spec(topic)
+        received: list[dict[str, Any]] = []
+        self.node.create_subscription(msg_type, topic,
+                                      lambda m: received.append(message_to_plain(m)), qos)
+        return received
+
+    def trigger(self, service: str, timeout: float = 10.0) -> Trigger.Response:
+        return self.call(Trigger, service, Trigger.Request(), timeout)
+
+    def set_parameters(self, node: str, values: Mapping[str, object],
+                       timeout: float = 10.0) -> SetParametersResult:
+        """SetParametersAtomically on `node` (values as Python values: 0.4, 'x', [1.0])."""
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        return self.call(SetParametersAtomically, f'{node}/set_parameters_atomically',
+                         request, timeout).result
+
+    def get_parameters(self, node: str, parameter_names: Sequence[str],
+                       timeout: float = 10.0) -> dict[str, Any]:
+        response = self.call(GetParameters, f'{node}/get_parameters',
+                             GetParameters.Request(names=list(parameter_names)), timeout)
+        return {n: parameter_value_to_python(v)
+                for n, v in zip(parameter_names, response.values)}
+
+    def describe_parameters(self, node: str, parameter_names: Sequence[str],
+                            timeout: float = 10.0) -> dict[str, Any]:
+        response = self.call(DescribeParameters, f'{node}/describe_parameters',
+                             DescribeParameters.Request(names=list(parameter_names)), timeout)
+        return {d.name: d for d in response.descriptors}
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class Graph:
+    """A set of node processes on one private DDS domain."""
+
+    def __init__(self, workdir: Path) -> None:
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.domain, self._lock = reserve_domain()
+        self.token = f'{os.getpid()}-{self.domain}-{time.monotonic_ns()}'
+        self.env = {**os.environ, 'ROS_DOMAIN_ID': str(self.domain),
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1',
+                    'RCUTILS_LOGGING_BUFFERED_STREAM': '0', 'DOCK_SIM_GRAPH': self.token}
+        self.env.pop('ROS_LOCALHOST_ONLY', None)
+        self.processes: list[NodeProcess] = []
+        self._clients: list[Client] = []
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- processes -----------------------------------------------------------------------------
+
+    def start(self, name: str, argv: Sequence[str]) -> NodeProcess:
+        process = NodeProcess(name, argv, self.env, self.workdir)
+        self.processes.append(process)
+        return process
+
+    def physics_node(self, namespace: str = '/', params_files: Sequence[Path] = (PLATFORM_YAML,),
+                     **params: object) -> NodeProcess:
+        """Start a physics node; `params` use ROS names with '.' written as '__'."""
+        ros_args = ['-r', f'__ns:={namespace}']
+        for path in params_files:
+            ros_args += ['--params-file', str(path)]
+        for key, value in params.items():
+            ros_args += ['-p', f'{key.replace("__", ".")}:={ros_arg(value)}']
+        label = 'physics_node' + namespace.replace('/', '_').rstrip('_')
+        return self.start(label, [sys.executable, '-m', 'dock_sim.nodes.physics_node',
+                                  '--ros-args', *ros_args])
+
+    def scenario_node(self, scenarios_file: Path = SCENARIOS_YAML,
+                      **params: object) -> NodeProcess:
+        ros_args = ['--params-file', str(scenarios_file)]
+        for key, value in params.items():
+            ros_args += ['-p', f'{key}:={ros_arg(value)}']
+        return self.start('scenario_node', [sys.executable, '-m', 'dock_sim.nodes.scenario_node',
+                                            '--ros-args', *ros_args])
+
+    def echo(self, *topics: str, times: int | None = None, timeout: float = 60.0,
+             name: str = 'echo') -> NodeProcess:
+        """Start `python tests/graph.py echo` on some topics: a separate subscriber process."""
+        argv = [sys.executable, str(Path(__file__).resolve()), 'echo', '--timeout', str(timeout)]
+        if times is not None:
+            argv += ['--times', str(times)]
+        return self.start(name, [*argv, *topics])
+
+    def client(self) -> Client:
+        client = Client(self.domain, f'test_client_{next(_clients)}')
+        self._clients.append(client)
+        return client
+
+    # -- bounded waits -------------------------------------------------------------------------
+
+    def wait_until(self, what: str, predicate: Callable[[], bool], timeout: float,
+                   client: Client | None = None) -> None:
+        """Poll `predicate` (spinning `client` meanwhile) until true, or fail after timeout."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise GraphError(f'timed out after {timeout:g} s waiting for {what}\n'
+                                 + '\n'.join(p.logs() for p in self.processes))
+            if client is not None:
+                client.executor.spin_once(timeout_sec=0.05)
+            else:
+                time.sleep(0.05)
+
+    def wait_for_lines(self, process: NodeProcess, what: str,
+                       predicate: Callable[[list[dict[str, Any]]], bool],
+                       timeout: float) -> list[dict[str, Any]]:
+        """Wait until a JSON-printing process's lines satisfy `predicate`; return them."""
+        lines: list[dict[str, Any]] = []
+
+        def ready() -> bool:
+            lines[:] = process.json_lines()
+            return predicate(lines)
+
+        self.wait_until(what, ready, timeout)
+        return lines
+
+    def wait_for_matched(self, echo: NodeProcess, topics: Sequence[str],
+                         timeout: float = 20.0) -> None:
+        """Wait until the echo's subscriptions have matched a publisher on every topic."""
+        self.wait_for_lines(
+            echo, f'{echo.name} to match publishers on {", ".join(topics)}',
+            lambda lines: set(topics) <= {ln['topic'] for ln in lines
+                                          if ln.get('event') == 'matched'}, timeout)
+
+    # -- teardown ------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Stop every process and client of this graph and release its domain."""
+        for client in self._clients:
+            client.close()
+        self._clients.clear()
+        for process in self.processes:
+            process.stop()
+        self._lock.close()
+
+    def leftovers(self) -> list[int]:
+        """PIDs of processes still carrying this graph's token: there should be none."""
+        marker = f'DOCK_SIM_GRAPH={self.token}'.encode()
+        found = []
+        for entry in Path('/proc').iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                environ = (entry / 'environ').read_bytes()
+            except OSError:  # gone meanwhile, or not ours to read
+                continue
+            if marker in environ.split(b'\0'):
+                found.append(int(entry.name))
+        return found
+
+
+# -------------------------------------------------------------------------------------------------
+# `python tests/graph.py echo TOPIC...`: like `ros2 topic echo`, one JSON line per message.
+# -------------------------------------------------------------------------------------------------
+
+def echo_main(argv: Sequence[str]) -> int:
+    parser = argparse.ArgumentParser(prog='graph.py echo')
+    parser.add_argument('topics', nargs='+')
+    parser.add_argument('--times', type=int, help='exit after this many messages in all')
+    parser.add_argument('--timeout', type=float, default=60.0, help='exit after this long, s')
+    args = parser.parse_args(argv)
+
+    rclpy.init()
+    node = rclpy.create_node('echo')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    out = sys.stdout
+    count = 0
+
+    def emit(topic: str, msg: Any) -> None:
+        nonlocal count
+        count += 1
+        out.write(json.dumps({'topic': topic, 'msg': message_to_plain(msg)}) + '\n')
+
+    subs = []
+    for topic in args.topics:
+        msg_type, qos = topic_spec(topic)
+        sub = node.create_subscription(msg_type, topic, lambda m, t=topic: emit(t, m), qos)
+        subs.append((topic, sub))
+    unmatched = dict(subs)
+    deadline = time.monotonic() + args.timeout
+    try:
+        while time.monotonic() < deadline and (args.times is None or count < args.times):
+            executor.spin_once(timeout_sec=0.05)
+            # Drain each subscription straight from its handle: an executor alone takes only
+            # a few thousand messages per second (REFERENCE.md section 4).
+            for topic, sub in subs:
+                while args.times is None or count < args.times:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is None:
+                        break
+                    emit(topic, taken[0])
+            for topic, sub in list(unmatched.items()):
+                if sub.get_publisher_count() > 0:
+                    out.write(json.dumps({'event': 'matched', 'topic': topic,
+                                          'time': time.time()}) + '\n')
+                    del unmatched[topic]
+            out.flush()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        out.flush()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    if sys.argv[1:2] != ['echo']:
+        sys.exit('usage: graph.py echo [--times N] [--timeout S] TOPIC...')
+    sys.exit(echo_main(sys.argv[2:]))

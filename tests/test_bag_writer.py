@@ -1,0 +1,235 @@
+"""The split bag writer without ROS: splits, merged metadata, crash states, output checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from dock_sim.bag import metadata
+from dock_sim.bag.background import BackgroundWriter
+from dock_sim.bag.writer import OPEN_DIR, SplitWriter, TopicSpec, prepare_output
+from dock_sim.core.errors import BagError
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+STORAGES = ('mcap', 'sqlite3')
+EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
+INFINITE = QosTime(9223372036, 854775807)
+QOS = Qos(QosHistory.UNKNOWN, 0, QosReliability.RELIABLE, QosDurability.VOLATILE, INFINITE,
+          INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
+WRENCH = TopicSpec('/equivalent/dock/wrench', 'geometry_msgs/msg/WrenchStamped', (QOS,))
+MARKER = TopicSpec('/dock/scenario', 'std_msgs/msg/String',
+                   (QOS._replace(durability=QosDurability.TRANSIENT_LOCAL),))
+
+
+def wrench(i: int) -> bytes:
+    msg = STORE.types['geometry_msgs/msg/WrenchStamped'](
+        header=STORE.types['std_msgs/msg/Header'](
+            stamp=STORE.types['builtin_interfaces/msg/Time'](sec=i, nanosec=0),
+            frame_id='target_port'),
+        wrench=STORE.types['geometry_msgs/msg/Wrench'](
+            force=STORE.types['geometry_msgs/msg/Vector3'](x=float(i), y=0.0, z=0.0),
+            torque=STORE.types['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=-float(i))))
+    return bytes(STORE.serialize_cdr(msg, WRENCH.msgtype))
+
+
+def marker(text: str) -> bytes:
+    return bytes(STORE.serialize_cdr(STORE.types['std_msgs/msg/String'](data=text),
+                                     MARKER.msgtype))
+
+
+def read(path: Path) -> dict[str, list[tuple[int, object]]]:
+    """Every message per topic as (bag time, message), read as one bag."""
+    out: dict[str, list[tuple[int, object]]] = {}
+    with AnyReader([path]) as reader:
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def new_writer(tmp_path: Path, storage: str, split_duration: float = 0.0) -> SplitWriter:
+    path = tmp_path / 'bag'
+    prepare_output(path, overwrite=False)
+    return SplitWriter(path, storage=storage, split_duration=split_duration)
+
+
+def force_split(writer: SplitWriter) -> None:
+    # With split_duration 0 the first call notes the split's first message, the second closes.
+    assert not writer.maybe_split()
+    assert writer.maybe_split()
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_splits_read_back_as_one_bag(tmp_path: Path, storage: str) -> None:
+    writer = new_writer(tmp_path, storage)
+    w = writer.add_topic(WRENCH)
+    for i in range(100):
+        writer.write(w, 1_000 + i, wrench(i))
+    force_split(writer)
+    # A topic that appears in the second split.
+    m = writer.add_topic(MARKER)
+    writer.write(m, 1_100, marker('start'))
+    for i in range(100, 250):
+        writer.write(w, 1_001 + i, wrench(i))
+    force_split(writer)
+    for i in range(250, 260):
+        writer.write(w, 1_001 + i, wrench(i))
+    bag = writer.close()
+
+    path = tmp_path / 'bag'
+    ext = EXTENSIONS[storage]
+    assert bag['relative_file_paths'] == [f'bag_{k}{ext}' for k in range(3)]
+    assert sorted(p.name for p in path.iterdir()) == sorted(
+        [*bag['relative_file_paths'], 'metadata.yaml'])
+    assert [f['message_count'] for f in bag['files']] == [100, 151, 10]
+    assert metadata.topic_counts(bag) == {WRENCH.topic: 260, MARKER.topic: 1}
+    assert bag['starting_time']['nanoseconds_since_epoch'] == 1_000
+    assert bag['duration']['nanoseconds'] == 1_260 - 1_000
+
+    messages = read(path)
+    assert [int(msg.wrench.force.x) for _, msg in messages[WRENCH.topic]] == list(range(260))
+    assert [msg.data for _, msg in messages[MARKER.topic]] == ['start']
+    with Reader(path) as reader:
+        assert reader.message_count == 261
+        by_topic = {c.topic: c for c in reader.connections}
+        assert by_topic[WRENCH.topic].ext.offered_qos_profiles == [QOS]
+        assert by_topic[MARKER.topic].ext.offered_qos_profiles == list(MARKER.offered_qos)
+        assert by_topic[WRENCH.topic].digest == STORE.hash_rihs01(WRENCH.msgtype)
+        assert by_topic[WRENCH.topic].msgdef.data == STORE.generate_msgdef(
+            WRENCH.msgtype, ros_version=2)[0]
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_a_crash_keeps_the_closed_splits(tmp_path: Path, storage: str) -> None:
+    """What SIGKILL leaves: metadata.yaml lists the closed splits; the open one is lost."""
+    writer = new_writer(tmp_path, storage)
+    w = writer.add_topic(WRENCH)
+    for split in range(2):
+        for i in range(50 * split, 50 * split + 50):
+            writer.write(w, i, wrench(i))
+        force_split(writer)
+    for i in range(100, 120):
+        writer.write(w, i, wrench(i))
+    # No close(): the process dies here.
+    path = tmp_path / 'bag'
+    messages = read(path)
+    assert [int(msg.wrench.force.x) for _, msg in messages[WRENCH.topic]] == list(range(100))
+    assert [p.name for p in (path / OPEN_DIR).iterdir()] == ['bag_2']
+    writer.abort()
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_an_empty_last_split_is_dropped(tmp_path: Path, storage: str) -> None:
+    writer = new_writer(tmp_path, storage)
+    w = writer.add_topic(WRENCH)
+    writer.write(w, 5, wrench(5))
+    force_split(writer)
+    bag = writer.close()
+    assert bag['relative_file_paths'] == [f'bag_0{EXTENSIONS[storage]}']
+    assert not (tmp_path / 'bag' / OPEN_DIR).exists()
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_a_bag_without_messages_still_opens(tmp_path: Path, storage: str) -> None:
+    writer = new_writer(tmp_path, storage)
+    writer.add_topic(WRENCH)
+    bag = writer.close()
+    assert bag['message_count'] == 0
+    with Reader(tmp_path / 'bag') as reader:
+        assert reader.message_count == 0
+        assert [c.topic for c in reader.connections] == [WRENCH.topic]
+
+
+def test_unknown_message_type_is_refused(tmp_path: Path) -> None:
+    writer = new_writer(tmp_path, 'mcap')
+    with pytest.raises(BagError, match='no_pkg/msg/Nothing'):
+        writer.add_topic(TopicSpec('/x', 'no_pkg/msg/Nothing', ()))
+    writer.close()
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_background_writer_writes_every_queued_message(tmp_path: Path, storage: str) -> None:
+    path = tmp_path / 'bag'
+    prepare_output(path, overwrite=False)
+    bag = BackgroundWriter(path, storage=storage, split_duration=0.05)
+    w = bag.add_topic(WRENCH)
+    for start in range(0, 3000, 300):
+        bag.put([(w, 10_000 + i, wrench(i)) for i in range(start, start + 300)])
+    final = bag.close()
+    assert final['message_count'] == 3000
+    messages = read(path)
+    assert [int(msg.wrench.force.x) for _, msg in messages[WRENCH.topic]] == list(range(3000))
+
+
+def test_background_writer_reports_a_failed_topic(tmp_path: Path) -> None:
+    path = tmp_path / 'bag'
+    prepare_output(path, overwrite=False)
+    bag = BackgroundWriter(path, storage='mcap', split_duration=1.0)
+    bag.add_topic(TopicSpec('/x', 'no_pkg/msg/Nothing', ()))
+    with pytest.raises(BagError, match='no_pkg/msg/Nothing'):
+        bag.close()
+
+
+def _old_bag(path: Path) -> None:
+    path.mkdir(parents=True)
+    (path / 'metadata.yaml').write_text('old')
+    (path / 'bag_0.mcap').write_text('old')
+
+
+def _not_a_bag(path: Path) -> None:
+    path.mkdir(parents=True)
+    (path / 'notes.txt').write_text('keep')
+
+
+def _a_file(path: Path) -> None:
+    path.parent.mkdir()
+    path.write_text('a file')
+
+
+def _parent_is_a_file(path: Path) -> None:
+    path.parent.write_text('a file')
+
+
+@pytest.mark.parametrize(('setup', 'overwrite', 'error'), [
+    (None, False, None),
+    (_old_bag, True, None),
+    # An existing bag is kept unless overwrite is asked for.
+    (_old_bag, False, 'exists; remove it or set overwrite:=true'),
+    # overwrite deletes only what looks like a bag.
+    (_not_a_bag, True, 'not a bag'),
+    (_a_file, True, 'not a bag directory'),
+    # Unwritable: refused at start, not mid-run (root ignores modes, so a file as parent).
+    (_parent_is_a_file, False, 'cannot create bag directory'),
+])
+def test_prepare_output(tmp_path: Path, setup: Callable[[Path], None] | None, overwrite: bool,
+                        error: str | None) -> None:
+    path = tmp_path / 'parent' / 'bag'
+    if setup is not None:
+        setup(path)
+    before = sorted(p.name for p in path.iterdir()) if path.is_dir() else None
+    if error is None:
+        prepare_output(path, overwrite=overwrite)
+        assert [p.name for p in path.iterdir()] == [OPEN_DIR]
+    else:
+        with pytest.raises(BagError, match=error):
+            prepare_output(path, overwrite=overwrite)
+        if before is not None:
+            assert sorted(p.name for p in path.iterdir()) == before
+
+
+def test_merge_refuses_mixed_storages(tmp_path: Path) -> None:
+    splits = []
+    for storage in STORAGES:
+        writer = new_writer(tmp_path / storage, storage)
+        writer.add_topic(WRENCH)
+        splits.append(writer.close())
+    with pytest.raises(BagError, match='mix storage'):
+        metadata.merge(splits)
+    with pytest.raises(BagError, match='at least one split'):
+        metadata.merge([])

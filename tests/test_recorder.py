@@ -1,0 +1,252 @@
+"""recorder_node on a real graph: lossless at speed, both storages, signals, crashes, refusals.
+
+Every test runs real processes on a private DDS domain (tests/graph.py) and reads the bag back
+with rosbags, as an analysis would.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from dock_interfaces_py import names
+from dock_interfaces_py.markers import ScenarioMarker
+from dock_sim.bag.writer import OPEN_DIR
+from graph import Graph, NodeProcess, ros_arg
+
+TOOLS = Path(__file__).resolve().parent / 'tools'
+WRENCH = f'{names.MODEL_NAMESPACES[0]}/{names.WRENCH_TOPIC}'
+SCENARIO = f'/{names.SCENARIO_TOPIC}'
+EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
+STORE = get_typestore(Stores.ROS2_JAZZY)
+# What DDS discovery tells a subscriber about a publisher: no history or depth, and rmw's
+# infinite durations. `ros2 bag record` stores exactly this.
+INFINITE = QosTime(9223372036, 854775807)
+STREAM_OFFERED = Qos(QosHistory.UNKNOWN, 0, QosReliability.RELIABLE, QosDurability.VOLATILE,
+                     INFINITE, INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
+EVENT_OFFERED = STREAM_OFFERED._replace(durability=QosDurability.TRANSIENT_LOCAL)
+BURST = 50_000
+# A reliable writer resends a lost sample only while its history still holds it. With the
+# contract's depth of 1000, a full-speed stream on this shared 2-core machine lost 0.4-10% in
+# transport (tests/tools/bench_recorder.py), more still into a busy-polling take loop; a writer
+# history as deep as the burst makes DDS lossless, so the counts below test the recorder alone.
+WRITER_DEPTH = BURST
+STREAM_RATE = 10_000.0
+
+
+@pytest.fixture
+def graph(tmp_path: Path) -> Iterator[Graph]:
+    g = Graph(tmp_path / 'graph')
+    try:
+        yield g
+    finally:
+        g.close()
+        assert g.leftovers() == [], 'processes of the graph outlived the test'
+
+
+def start_recorder(graph: Graph, bag: Path, **params: object) -> NodeProcess:
+    args = ['-p', f'output:={bag}']
+    for key, value in params.items():
+        args += ['-p', f'{key}:={ros_arg(value)}']
+    return graph.start('recorder_node', [sys.executable, '-m', 'dock_sim.nodes.recorder_node',
+                                         '--ros-args', *args])
+
+
+def start_publisher(graph: Graph, *args: str) -> NodeProcess:
+    return graph.start('wrench_publisher', [sys.executable, str(TOOLS / 'wrench_publisher.py'),
+                                            '--depth', str(WRITER_DEPTH), *args])
+
+
+def report(process: NodeProcess) -> dict[str, Any]:
+    """The publisher's final JSON line."""
+    lines = [ln for ln in process.json_lines() if 'published' in ln]
+    assert lines, process.logs()
+    return lines[-1]
+
+
+def read_bag(bag: Path) -> tuple[dict[str, Any], dict[str, list[tuple[int, Any]]]]:
+    """Connections and messages per topic, read through rosbags as one bag."""
+    messages: dict[str, list[tuple[int, Any]]] = {}
+    with AnyReader([bag]) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        for conn, stamp, raw in reader.messages():
+            messages.setdefault(conn.topic, []).append(
+                (stamp, reader.deserialize(raw, conn.msgtype)))
+    return connections, messages
+
+
+def split_files(bag: Path) -> list[str]:
+    path = bag / 'metadata.yaml'
+    if not path.exists():
+        return []
+    doc = yaml.safe_load(path.read_text())
+    return list(doc['rosbag2_bagfile_information']['relative_file_paths'])
+
+
+def assert_numbered(msgs: list[tuple[int, Any]], count: int) -> None:
+    """Messages 0..count-1 of wrench_publisher.py, in order, every field intact."""
+    assert [int(m.wrench.force.x) for _, m in msgs] == list(range(count))
+    for i, (_, m) in enumerate(msgs):
+        assert (m.wrench.force.y, m.wrench.torque.z) == (-i / 2, i / 1000)
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (i // 10**6, i % 10**6 * 1000)
+        assert m.header.frame_id == names.PORT_FRAME
+    stamps = [t for t, _ in msgs]
+    assert stamps == sorted(stamps)
+
+
+def logged_count(recorder: NodeProcess, topic: str) -> int:
+    for line in recorder.stderr().splitlines():
+        if f'{topic}: ' in line and line.endswith(' messages'):
+            return int(line.rsplit(' ', 2)[-2])
+    raise AssertionError(f'no count logged for {topic}\n{recorder.logs()}')
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_records_a_burst_losslessly(graph: Graph, tmp_path: Path, storage: str) -> None:
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(graph, bag, storage=storage, split_duration=0.5)
+    publisher = start_publisher(graph, '--count', str(BURST), '--markers')
+    assert publisher.wait(120) == 0, publisher.logs()
+    sent = report(publisher)
+    assert sent['published'] == BURST and sent['acked'], sent
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.wait(30) == 0, recorder.logs()
+
+    connections, messages = read_bag(bag)
+    wrench = connections[WRENCH]
+    assert wrench.msgtype == names.WRENCH_TYPE
+    assert wrench.msgdef.data == STORE.generate_msgdef(names.WRENCH_TYPE, ros_version=2)[0]
+    assert wrench.digest == STORE.hash_rihs01(names.WRENCH_TYPE)
+    assert wrench.ext.offered_qos_profiles == [STREAM_OFFERED]
+    assert connections[SCENARIO].ext.offered_qos_profiles == [EVENT_OFFERED]
+    assert_numbered(messages[WRENCH], BURST)
+    markers = [ScenarioMarker.decode(m.data) for _, m in messages[SCENARIO]]
+    assert [(m.event, m.scenario) for m in markers] == [('start', 'burst'), ('end', 'burst')]
+
+    files = split_files(bag)
+    assert files == [f'bag_{k}{EXTENSIONS[storage]}' for k in range(len(files))]
+    assert len(files) >= 2
+    assert sorted(p.name for p in bag.iterdir()) == sorted([*files, 'metadata.yaml'])
+    with Reader(bag) as reader:
+        assert reader.message_count == BURST + 2
+    assert logged_count(recorder, WRENCH) == BURST
+    assert logged_count(recorder, SCENARIO) == 2
+    stamps = [t for t, _ in messages[WRENCH]]
+    print(f'\n{storage}: published {BURST} at {sent["rate"]:.0f} msg/s, recorded all at '
+          f'{(BURST - 1) / ((stamps[-1] - stamps[0]) / 1e9):.0f} msg/s, {len(files)} splits')
+
+
+def test_sigterm_mid_stream_closes_the_bag(graph: Graph, tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    # An explicit topic list: the markers are published but not recorded.
+    recorder = start_recorder(graph, bag, split_duration=0.5, topics=[WRENCH])
+    publisher = start_publisher(graph, '--count', '1000000', '--rate', str(STREAM_RATE),
+                                '--markers')
+    graph.wait_until('the first closed split', lambda: bool(split_files(bag)), 30)
+    recorder.popen.send_signal(signal.SIGTERM)
+    assert recorder.wait(30) == 0, recorder.logs()
+    publisher.popen.send_signal(signal.SIGINT)
+    assert publisher.wait(30) == 0, publisher.logs()
+
+    connections, messages = read_bag(bag)
+    assert list(connections) == [WRENCH]
+    recorded = len(messages[WRENCH])
+    # Everything up to the signal, nothing missing; the stream went on after it.
+    assert_numbered(messages[WRENCH], recorded)
+    assert 0 < recorded < report(publisher)['published']
+    assert logged_count(recorder, WRENCH) == recorded
+    files = split_files(bag)
+    assert sorted(p.name for p in bag.iterdir()) == sorted([*files, 'metadata.yaml'])
+
+
+def test_sigkill_loses_only_the_open_split(graph: Graph, tmp_path: Path) -> None:
+    """After SIGKILL the bag is the splits closed so far; lost is the open split, which
+    holds under split_duration of messages, plus what the writer thread had not written."""
+    bag = tmp_path / 'bag'
+    split = 0.5
+    recorder = start_recorder(graph, bag, split_duration=split)
+    publisher = start_publisher(graph, '--count', '1000000', '--rate', str(STREAM_RATE))
+    graph.wait_until('two closed splits', lambda: len(split_files(bag)) >= 2, 30)
+    killed_at = time.time_ns()
+    recorder.popen.send_signal(signal.SIGKILL)
+    assert recorder.wait(10) == -signal.SIGKILL
+    publisher.popen.send_signal(signal.SIGINT)
+    assert publisher.wait(30) == 0, publisher.logs()
+
+    _, messages = read_bag(bag)
+    recorded = len(messages[WRENCH])
+    assert recorded > 0
+    assert_numbered(messages[WRENCH], recorded)
+    with Reader(bag) as reader:
+        assert reader.message_count == recorded
+    # Typically 0.06-0.13 s here (the kill follows the second close within a poll); a writer
+    # thread fallen behind under CPU contention adds its backlog, once 1.0 s.
+    lost_s = (killed_at - messages[WRENCH][-1][0]) / 1e9
+    assert lost_s < split + 1.5, f'{lost_s:.3f} s of messages lost'
+    # The split being written when the process died, unreadable without its summary.
+    assert [p.name for p in (bag / OPEN_DIR).iterdir()] == [f'bag_{len(split_files(bag))}']
+    print(f'\nSIGKILL: {recorded} messages in {len(split_files(bag))} closed splits, '
+          f'{lost_s:.3f} s lost')
+
+
+def _old_bag(path: Path) -> None:
+    path.mkdir()
+    (path / 'metadata.yaml').write_text('old')
+    (path / 'bag_0.mcap').write_text('old')
+
+
+def _not_a_bag(path: Path) -> None:
+    path.mkdir()
+    (path / 'notes.txt').write_text('keep')
+
+
+def _nothing(path: Path) -> None:
+    pass
+
+
+@pytest.mark.parametrize(('setup', 'output', 'params', 'message'), [
+    (_old_bag, 'bag', {}, 'exists; remove it or set overwrite:=true'),
+    # overwrite replaces only what looks like a bag.
+    (_not_a_bag, 'bag', {'overwrite': True}, 'not a bag'),
+    # Unwritable (a regular file as parent): refused at start, not at the first split.
+    (_not_a_bag, 'bag/notes.txt/inner', {}, 'cannot create bag directory'),
+    (_nothing, 'bag', {'storage': 'rosbag'}, "'rosbag' (string) rejected; allowed: one of"),
+    (_nothing, 'bag', {'split_duration': 0.001}, 'split_duration'),
+])
+def test_refuses_at_start(graph: Graph, tmp_path: Path, setup: Any, output: str,
+                          params: dict[str, object], message: str) -> None:
+    setup(tmp_path / 'bag')
+    before = sorted(p.name for p in tmp_path.glob('bag/*'))
+    recorder = start_recorder(graph, tmp_path / output, **params)
+    assert recorder.wait(30) == 2, recorder.logs()
+    lines = recorder.stderr().strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], recorder.logs()
+    assert sorted(p.name for p in tmp_path.glob('bag/*')) == before
+
+
+def test_overwrite_replaces_an_old_bag(graph: Graph, tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    _old_bag(bag)
+    recorder = start_recorder(graph, bag, overwrite=True)
+    graph.wait_until('the recorder to start', lambda: 'recording every' in recorder.stderr(), 30)
+    # The take loop answers parameter services too.
+    assert graph.client().get_parameters(f'/{names.RECORDER_NODE}', ['output', 'storage']) == {
+        'output': str(bag), 'storage': 'mcap'}
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.wait(30) == 0, recorder.logs()
+    assert split_files(bag) == ['bag_0.mcap']
+    with Reader(bag) as reader:
+        assert reader.message_count == 0
+    assert (bag / 'bag_0.mcap').read_bytes().startswith(b'\x89MCAP')
