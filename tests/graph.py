@@ -279,7 +279,12 @@ class Graph:
     # -- processes -----------------------------------------------------------------------------
 
     def start(self, name: str, argv: Sequence[str]) -> NodeProcess:
-        process = NodeProcess(name, argv, self.env, self.workdir)
+        taken = {p.name for p in self.processes}
+        unique, k = name, 1
+        while unique in taken:  # each process gets its own log files
+            k += 1
+            unique = f'{name}-{k}'
+        process = NodeProcess(unique, argv, self.env, self.workdir)
         self.processes.append(process)
         return process
 

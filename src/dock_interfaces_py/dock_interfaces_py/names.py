@@ -20,6 +20,8 @@ CLOCK_TOPIC: Final = '/clock'
 # Services are private to the physics node (`~/start` is `<ns>/physics_node/start`).
 START_SERVICE: Final = '~/start'
 RESET_SERVICE: Final = '~/reset'
+# A successful ~/start answers 'started run <n>'; dock/status reports that run as STATUS_KEY_RUN.
+START_REPLY_PREFIX: Final = 'started run '
 
 # Message types, as rosbag2 and `ros2 topic info` spell them.
 WRENCH_TYPE: Final = 'geometry_msgs/msg/WrenchStamped'
@@ -66,4 +68,6 @@ STATUS_KEY_EXPECTED: Final = 'expected_dissipated_energy_j'
 STATUS_KEY_MODEL: Final = 'model'
 STATUS_KEY_RUN: Final = 'run'
 STATUS_KEY_REASON: Final = 'reason'
+# Only a run's final status carries this key: it marks the end of the run (a passing `settled`
+# mid-run does not), and its value is the number of dock/wrench messages the run published.
 STATUS_KEY_PUBLISHED: Final = 'wrench_published'

@@ -267,6 +267,9 @@ SCENARIO_NODE_PARAMS: tuple[ParamSpec, ...] = (
             'Wall time a scenario may take before it counts as failed'),
     _double('service_timeout', 10.0, 's', 0.1, 600.0,
             'Wall time to wait for a physics node service'),
+    ParamSpec('wait_for_subscribers', ParamType.BOOL, False,
+              'Before the first scenario, wait up to service_timeout for a dock/scenario '
+              'subscriber (the recorder), so that it sees every run from the start'),
 )
 
 RECORDER_NODE_PARAMS: tuple[ParamSpec, ...] = (

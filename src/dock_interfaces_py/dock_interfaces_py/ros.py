@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import array
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType as RosParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -43,6 +45,16 @@ def ros_default(spec: ParamSpec) -> object:
     """The default in the form rclpy's declare_parameter takes (lists, not tuples)."""
     value: Value = spec.default
     return list(value) if isinstance(value, tuple) else value
+
+
+def python_value(value: object) -> object:
+    """A parameter value from rclpy in the form the specs validate (tuples, not arrays).
+
+    rclpy hands array parameters over as array.array or list.
+    """
+    if isinstance(value, (list, tuple, array.array)):
+        return tuple(value)
+    return value
 
 
 def qos_profile(spec: QosSpec) -> QoSProfile:

@@ -1,0 +1,439 @@
+"""physics_node: one docking run at a time on the graph, started by ~/start, stopped by ~/reset.
+
+Every run begins at sim time 0 (like a Gazebo reset) and steps the headless core in its own
+thread, so parameter and reset services answer while it runs. Each publish period it publishes
+dock/wrench, dock/state and (with publish_clock) /clock, stamped with sim time. dock/status
+reports the phase on every change, at about 10 Hz wall time while running, and once at the end;
+only that final status of a run carries `wrench_published`, which is how a subscriber tells the
+end of a run from a passing `settled` (the core leaves `settled` again if the load rises).
+
+Parameters may change only between runs; a change rebuilds the pending run's SimConfig.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from dock_interfaces_py import names
+from dock_interfaces_py.errors import ParameterValueError
+from dock_interfaces_py.params import CORE_SPECS, PHYSICS_NODE_PARAMS, ParamSpec
+from dock_interfaces_py.qos import TOPIC_QOS
+from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
+from dock_sim.core.config import SimConfig
+from dock_sim.core.errors import DivergenceError, PhysicsError
+from dock_sim.core.geometry import matrix_to_quaternion
+from dock_sim.core.models import build_layout
+from dock_sim.core.simulation import Sample, Simulation
+
+RCLError = _rclpy.RCLError  # as rclpy.action.server spells it
+SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in PHYSICS_NODE_PARAMS}
+STATUS_PERIOD = 0.1         # s of wall time between running dock/status messages
+JOIN_TIMEOUT = 5.0          # s to wait for a stopped run's thread
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """A validated parameter set: the core config plus how the node publishes it."""
+
+    config: SimConfig
+    publish_period_steps: int
+    real_time_factor: float
+    publish_clock: bool
+
+
+def run_settings(values: Mapping[str, object], changed: Collection[str] = ()) -> RunSettings:
+    """Validate a full parameter set, cross-field checks included.
+
+    `changed` names the parameters being set, so a publish period error names the one the
+    caller touched (time_step or publish_rate).
+
+    Raises:
+        ParameterValueError: naming the parameter, the value and what is allowed.
+    """
+    config = SimConfig.from_params({k: v for k, v in values.items() if k in CORE_SPECS})
+    rate = float(values['publish_rate'])  # type: ignore[arg-type]
+    steps = 1.0 / (rate * config.time_step)
+    period = round(steps)
+    if period < 1 or abs(steps - period) > 1e-6 * period:
+        name = ('time_step' if 'time_step' in changed and 'publish_rate' not in changed
+                else 'publish_rate')
+        raise ParameterValueError(
+            name, f'{values[name]!r} rejected; allowed: a publish period of a whole number of '
+                  f'time steps (1 / (publish_rate * time_step) is {steps:.6g})')
+    return RunSettings(config, period,
+                       float(values['real_time_factor']),  # type: ignore[arg-type]
+                       bool(values['publish_clock']))
+
+
+def rejected(reason: str) -> SetParametersResult:
+    return SetParametersResult(successful=False, reason=reason)
+
+
+class SampleMessages:
+    """dock/wrench, dock/state and /clock messages, built once and refilled from each Sample.
+
+    Building a message costs about as much as publishing it, so the run loop reuses these.
+    """
+
+    def __init__(self) -> None:
+        self.wrench = WrenchStamped()
+        self.wrench.header.frame_id = names.PORT_FRAME
+        self.state = Odometry()
+        self.state.header.frame_id = names.WORLD_FRAME
+        self.state.child_frame_id = names.CHASER_FRAME
+        self.clock = Clock()
+        self._stamps = (self.wrench.header.stamp, self.state.header.stamp, self.clock.clock)
+        self._force = self.wrench.wrench.force
+        self._torque = self.wrench.wrench.torque
+        self._position = self.state.pose.pose.position
+        self._orientation = self.state.pose.pose.orientation
+        self._linear = self.state.twist.twist.linear
+        self._angular = self.state.twist.twist.angular
+
+    def fill(self, sample: Sample) -> bool:
+        """Copy a sample in; False (and nothing to publish) if any value is not finite."""
+        fx, fy, fz = sample.force.tolist()
+        tx, ty, tz = sample.torque.tolist()
+        chaser = sample.chaser
+        px, py, pz = chaser.position.tolist()
+        # Odometry's twist is in child_frame_id (the chaser body frame); the core's is in
+        # dock_world, so rotate it by R^T.
+        rotation_t = chaser.rotation.T
+        vx, vy, vz = (rotation_t @ chaser.velocity).tolist()
+        wx, wy, wz = (rotation_t @ chaser.angular_velocity).tolist()
+        qx, qy, qz, qw = matrix_to_quaternion(chaser.rotation)
+        # One sum is non-finite if any term is: a single check per sample.
+        if not math.isfinite(fx + fy + fz + tx + ty + tz + px + py + pz + qx + qy + qz + qw
+                             + vx + vy + vz + wx + wy + wz):
+            return False
+        sec, nanosec = divmod(round(sample.time * 1e9), 1_000_000_000)
+        for stamp in self._stamps:
+            stamp.sec = sec
+            stamp.nanosec = nanosec
+        force, torque = self._force, self._torque
+        force.x, force.y, force.z = fx, fy, fz
+        torque.x, torque.y, torque.z = tx, ty, tz
+        position, orientation = self._position, self._orientation
+        position.x, position.y, position.z = px, py, pz
+        orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
+        linear, angular = self._linear, self._angular
+        linear.x, linear.y, linear.z = vx, vy, vz
+        angular.x, angular.y, angular.z = wx, wy, wz
+        return True
+
+    def zero_clock(self) -> Clock:
+        self.clock.clock.sec = 0
+        self.clock.clock.nanosec = 0
+        return self.clock
+
+
+class Run:
+    """One run in progress: its simulation, its thread and what it has published."""
+
+    def __init__(self, number: int, sim: Simulation, settings: RunSettings) -> None:
+        self.number = number
+        self.sim = sim
+        self.settings = settings
+        self.stop = threading.Event()
+        self.published = 0
+        self.sim_time = 0.0
+        self.dissipated = 0.0
+        self.thread: threading.Thread | None = None
+
+
+class PhysicsNode(Node):
+    """Adapter between the ROS graph and dock_sim.core.Simulation."""
+
+    def __init__(self) -> None:
+        super().__init__(names.PHYSICS_NODE)
+        for spec in PHYSICS_NODE_PARAMS:
+            self.declare_parameter(spec.name, ros_default(spec), descriptor(spec))
+        self._values: dict[str, object] = {
+            name: SPECS[name].validate(python_value(self.get_parameter(name).value))
+            for name in SPECS}
+        self._settings = run_settings(self._values)
+        self._lock = threading.Lock()
+        self._active: Run | None = None
+        self._runs = 0
+        self._messages = SampleMessages()
+
+        self._wrench_pub = self._publisher(WrenchStamped, names.WRENCH_TOPIC)
+        self._state_pub = self._publisher(Odometry, names.STATE_TOPIC)
+        self._status_pub = self._publisher(DiagnosticStatus, names.STATUS_TOPIC)
+        # /clock is advertised only once publish_clock asks for it: a silent /clock publisher
+        # would look like a stopped sim to nodes with use_sim_time.
+        self._clock_pub: Publisher | None = None
+        if self._settings.publish_clock:
+            self._clock_publisher()
+        self.create_service(Trigger, names.START_SERVICE, self._on_start)
+        self.create_service(Trigger, names.RESET_SERVICE, self._on_reset)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publish_idle()
+        cfg = self._settings.config
+        self.get_logger().info(
+            f'ready: model {cfg.model.value}, {cfg.steps} steps of {cfg.time_step:g} s, '
+            f'publishing every {self._settings.publish_period_steps} step(s), real_time_factor '
+            f'{self._settings.real_time_factor:g}; call {self.get_fully_qualified_name()}/start')
+
+    def _publisher(self, msg_type: Any, topic: str) -> Publisher:
+        return self.create_publisher(msg_type, topic, qos_profile(TOPIC_QOS[topic]))
+
+    def _clock_publisher(self) -> Publisher:
+        if self._clock_pub is None:
+            self._clock_pub = self._publisher(Clock, names.CLOCK_TOPIC)
+        return self._clock_pub
+
+    # -- parameters ----------------------------------------------------------------------------
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """Check each value against its spec first, then let rclpy set them.
+
+        rclpy applies the descriptors before the on-set callback, and its type-mismatch reason
+        does not name the parameter; the spec's one-line reason names it, the value and the
+        allowed range. Both parameter services come through here.
+        """
+        for parameter in parameter_list:
+            spec = SPECS.get(parameter.name)
+            if (spec is None or spec.read_only
+                    or parameter.type_ is Parameter.Type.NOT_SET):
+                continue  # rclpy's own answer (undeclared, read-only, undeclare) is clear
+            try:
+                spec.validate(python_value(parameter.value))
+            except ParameterValueError as err:
+                return rejected(str(err))
+        return super().set_parameters_atomically(parameter_list)
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        ours = [p for p in parameters if p.name in SPECS]
+        if not ours:
+            return SetParametersResult(successful=True)
+        changed = [p.name for p in ours]
+        with self._lock:
+            if self._active is not None:
+                return rejected(
+                    f'{", ".join(changed)}: rejected while run {self._active.number} is active; '
+                    f'call ~/reset or wait for its final dock/status')
+            values = dict(self._values)
+            try:
+                for p in ours:
+                    values[p.name] = SPECS[p.name].validate(python_value(p.value))
+                settings = run_settings(values, changed)
+            except ParameterValueError as err:
+                return rejected(str(err))
+            self._values = values
+            self._settings = settings
+        self.get_logger().info('pending run: ' + ', '.join(
+            f'{name}={_format(values[name])}' for name in changed))
+        return SetParametersResult(successful=True)
+
+    # -- services ------------------------------------------------------------------------------
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            if self._active is not None:
+                response.success = False
+                response.message = (f'run {self._active.number} is active; call ~/reset or '
+                                    f'wait for its final dock/status')
+                return response
+            settings = self._settings
+            if settings.publish_clock:
+                self._clock_publisher()
+            try:
+                sim = Simulation(settings.config)
+            except PhysicsError as err:
+                response.success = False
+                response.message = str(err)
+                return response
+            self._runs += 1
+            run = Run(self._runs, sim, settings)
+            run.thread = threading.Thread(target=self._step_run, args=(run,),
+                                          name=f'run-{run.number}', daemon=True)
+            self._active = run
+            run.thread.start()
+        response.success = True
+        response.message = f'{names.START_REPLY_PREFIX}{run.number}'
+        self.get_logger().info(f'run {run.number} started')
+        return response
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        stopped = self.stop_run()
+        self._publish_idle()
+        if self._settings.publish_clock:
+            self._clock_publisher().publish(self._messages.zero_clock())
+        response.success = True
+        response.message = (f'stopped run {stopped}; idle at sim time 0' if stopped
+                            else 'idle at sim time 0')
+        return response
+
+    def stop_run(self) -> int:
+        """Stop the active run, if any, and wait for its final status; return its number."""
+        with self._lock:
+            run = self._active
+        if run is None or run.thread is None:
+            return 0
+        run.stop.set()
+        run.thread.join(JOIN_TIMEOUT)
+        return run.number
+
+    def destroy_node(self) -> None:
+        self.stop_run()
+        super().destroy_node()
+
+    # -- the run -------------------------------------------------------------------------------
+
+    def _step_run(self, run: Run) -> None:
+        """Step one run to its end in this thread, publishing as it goes."""
+        sim, stop = run.sim, run.stop
+        period = run.settings.publish_period_steps
+        rtf = run.settings.real_time_factor
+        messages = self._messages
+        publish_wrench = self._wrench_pub.publish
+        publish_state = self._state_pub.publish
+        publish_clock = self._clock_publisher().publish if run.settings.publish_clock else None
+        phase = names.PHASE_IDLE
+        wall_start = time.monotonic()
+        next_status = wall_start + STATUS_PERIOD
+        try:
+            while not sim.done:
+                if stop.is_set():
+                    sim.fail('reset during the run')
+                    break
+                index = sim.step_index
+                sample = sim.step()
+                if rtf > 0.0:
+                    # Pace sim time to wall time; the wait ends early on reset.
+                    delay = wall_start + sample.time / rtf - time.monotonic()
+                    if delay > 0.0:
+                        stop.wait(delay)
+                run.sim_time = sample.time
+                run.dissipated = sample.energy.dissipated
+                if sample.phase != phase:
+                    phase = sample.phase
+                    self._status_pub.publish(self._status(run, phase))
+                if index % period == 0:
+                    if not messages.fill(sample):
+                        raise DivergenceError(sample.time, 'non-finite value in the sample')
+                    publish_wrench(messages.wrench)
+                    publish_state(messages.state)
+                    if publish_clock is not None:
+                        publish_clock(messages.clock)
+                    run.published += 1
+                now = time.monotonic()
+                if now >= next_status:
+                    next_status = now + STATUS_PERIOD
+                    self._status_pub.publish(self._status(run, sim.phase))
+        except PhysicsError as err:  # DivergenceError among them
+            sim.fail(str(err))
+        except RCLError:
+            if self.context.ok():
+                raise
+            # SIGINT or SIGTERM shut the context down mid-run: nothing left to publish to.
+        finally:
+            self._end_run(run)
+
+    def _end_run(self, run: Run) -> None:
+        sim = run.sim
+        sim.close()
+        with self._lock:
+            # Cleared before the final status goes out, so whoever reacts to that status can
+            # set parameters and start the next run at once.
+            self._active = None
+        if not self.context.ok():
+            return  # shut down mid-run: there is no graph left to tell
+        self._status_pub.publish(self._status(run, sim.phase, final=True))
+        self.get_logger().info(
+            f'run {run.number} {sim.phase} at sim time {run.sim_time:.3f} s'
+            + (f': {sim.reason}' if sim.reason else '')
+            + f'; peak force {sim.peak_force:.6g} N, {run.published} wrench messages')
+
+    # -- status --------------------------------------------------------------------------------
+
+    def _status(self, run: Run, phase: str, final: bool = False) -> DiagnosticStatus:
+        sim = run.sim
+        fields: list[tuple[str, str]] = [
+            (names.STATUS_KEY_PHASE, phase),
+            (names.STATUS_KEY_SIM_TIME, _format(round(run.sim_time, 9))),
+            (names.STATUS_KEY_PEAK_FORCE, _format(sim.peak_force)),
+            (names.STATUS_KEY_DISSIPATED, _format(run.dissipated)),
+            (names.STATUS_KEY_EXPECTED, _format(sim.expected_dissipated_energy)),
+            (names.STATUS_KEY_MODEL, run.settings.config.model.value),
+            (names.STATUS_KEY_RUN, str(run.number)),
+            (names.STATUS_KEY_REASON, sim.reason if final else ''),
+        ]
+        if final:
+            fields.append((names.STATUS_KEY_PUBLISHED, str(run.published)))
+        return self._status_message(phase, fields)
+
+    def _publish_idle(self) -> None:
+        config = self._settings.config
+        fields = [
+            (names.STATUS_KEY_PHASE, names.PHASE_IDLE),
+            (names.STATUS_KEY_SIM_TIME, _format(0.0)),
+            (names.STATUS_KEY_PEAK_FORCE, _format(0.0)),
+            (names.STATUS_KEY_DISSIPATED, _format(0.0)),
+            (names.STATUS_KEY_EXPECTED,
+             _format(build_layout(config).expected_dissipated_energy)),
+            (names.STATUS_KEY_MODEL, config.model.value),
+            (names.STATUS_KEY_RUN, str(self._runs)),
+            (names.STATUS_KEY_REASON, ''),
+        ]
+        self._status_pub.publish(self._status_message(names.PHASE_IDLE, fields))
+
+    def _status_message(self, phase: str, fields: list[tuple[str, str]]) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=DiagnosticStatus.ERROR if phase == names.PHASE_FAILED else DiagnosticStatus.OK,
+            name=self.get_fully_qualified_name(), message=phase, hardware_id='',
+            values=[KeyValue(key=k, value=v) for k, v in fields])
+
+
+def _format(value: object) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, tuple):
+        return '[' + ', '.join(_format(v) for v in value) + ']'
+    return str(value)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node: PhysicsNode | None = None
+    code = 0
+    try:
+        node = PhysicsNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterValueError, InvalidParameterValueException,
+            InvalidParameterTypeException) as err:
+        # A params file or -p value the specs reject: one line, not a traceback.
+        print(f'{names.PHYSICS_NODE}: error: {err}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

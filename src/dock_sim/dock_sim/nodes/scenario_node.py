@@ -1,0 +1,308 @@
+"""scenario_node: runs each scenario of a list on every physics node, then exits with the outcome.
+
+For each scenario it publishes a start marker on dock/scenario, sets the scenario's parameters
+on every physics node in one SetParametersAtomically call each, calls their ~/start, waits for
+each node's final dock/status of that run, and publishes an end marker with the outcome.
+Everything happens in one thread on the node's own executor, and every wait is bounded by
+service_timeout or scenario_timeout, so nothing can deadlock. A rejected parameter or a timeout
+fails that scenario (runs left going are reset) and the next one starts. Exit code 0 only if
+every node settled in every scenario, 1 if any scenario failed, 2 if the scenario list is
+unusable.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rclpy.client import Client
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from dock_interfaces_py import names
+from dock_interfaces_py.errors import ParameterValueError
+from dock_interfaces_py.markers import ScenarioMarker
+from dock_interfaces_py.params import SCENARIO_NODE_PARAMS, Value, validate_all
+from dock_interfaces_py.qos import TOPIC_QOS
+from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
+from dock_sim.core.errors import ConfigError
+from dock_sim.core.scenarios import Scenario, parse_scenarios
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_CONFIG = 2
+OUTCOME_OK = 'ok'
+# Fast DDS here can take up to one participant announcement period (3 s) before the graph's
+# existing nodes discover a new one (measured: 2.3-3.2 s with three nodes up). The node stays
+# on the graph at least this long, so a recorder that is already running matches the latched
+# markers before they leave with it.
+DISCOVERY_GRACE = 3.5  # s
+
+
+class ScenarioError(Exception):
+    """A scenario could not run to its end; the message is one line naming node and cause."""
+
+
+@dataclass
+class NodeStatus:
+    """The latest dock/status of one physics node, and the final status of each run."""
+
+    run: int = -1
+    phase: str = ''
+    sim_time: str = ''
+    finals: dict[int, dict[str, str]] = field(default_factory=dict)
+
+
+def status_topic(node: str) -> str:
+    """dock/status of a physics node, resolved in its namespace (`/two_body/dock/status`)."""
+    namespace = node.rsplit('/', 1)[0]
+    return f'{namespace}/{names.STATUS_TOPIC}'
+
+
+class ScenarioNode(Node):
+    """Drives the physics nodes through the scenario list."""
+
+    def __init__(self) -> None:
+        # The scenario groups (`table2_case1.pitch_deg`, ...) come from the params file, so
+        # take every override as a parameter.
+        super().__init__(names.SCENARIO_NODE,
+                         automatically_declare_parameters_from_overrides=True)
+        self._started = time.monotonic()
+        for spec in SCENARIO_NODE_PARAMS:
+            if self.has_parameter(spec.name):
+                # Declared bare from the params file: declare it again with its descriptor; the
+                # override still applies and is range-checked now.
+                self.undeclare_parameter(spec.name)
+            self.declare_parameter(spec.name, ros_default(spec), descriptor(spec))
+        listed = self.list_parameters([], 0).names
+        values = {p.name: python_value(p.value) for p in self.get_parameters(listed)}
+        own = validate_all({s.name: values[s.name] for s in SCENARIO_NODE_PARAMS},
+                           SCENARIO_NODE_PARAMS)
+        self.scenarios: list[Scenario] = parse_scenarios(values)
+        self.physics_nodes: tuple[str, ...] = own['physics_nodes']  # type: ignore[assignment]
+        if not self.physics_nodes:
+            raise ParameterValueError('physics_nodes', 'empty: no physics node to drive')
+        for node in self.physics_nodes:
+            if not node.startswith('/') or node.endswith('/'):
+                raise ParameterValueError('physics_nodes', f'{node!r} rejected; allowed: fully '
+                                          f'qualified node names (/two_body/physics_node)')
+        self.scenario_timeout = float(own['scenario_timeout'])  # type: ignore[arg-type]
+        self.service_timeout = float(own['service_timeout'])  # type: ignore[arg-type]
+        self.wait_for_subscribers = bool(own['wait_for_subscribers'])
+
+        self._spinner = SingleThreadedExecutor(context=self.context)
+        self._spinner.add_node(self)
+        self._marker_pub = self.create_publisher(
+            String, names.SCENARIO_TOPIC, qos_profile(TOPIC_QOS[names.SCENARIO_TOPIC]))
+        self._status = {node: NodeStatus() for node in self.physics_nodes}
+        status_qos = qos_profile(TOPIC_QOS[names.STATUS_TOPIC])
+        for topic in sorted({status_topic(n) for n in self.physics_nodes}):
+            self.create_subscription(DiagnosticStatus, topic, self._on_status, status_qos)
+        self._set_clients: dict[str, Client] = {}
+        self._start_clients: dict[str, Client] = {}
+        self._reset_clients: dict[str, Client] = {}
+        for node in self.physics_nodes:
+            self._set_clients[node] = self.create_client(
+                SetParametersAtomically, f'{node}/set_parameters_atomically')
+            self._start_clients[node] = self.create_client(Trigger, f'{node}/start')
+            self._reset_clients[node] = self.create_client(Trigger, f'{node}/reset')
+
+    # -- the scenario loop ---------------------------------------------------------------------
+
+    def run_all(self) -> bool:
+        """Run every scenario in order; True if every physics node settled in every one."""
+        if self.wait_for_subscribers:
+            self._await_marker_subscriber()
+        failed = [s.name for i, s in enumerate(self.scenarios)
+                  if self.run_scenario(i, s) != OUTCOME_OK]
+        total = len(self.scenarios)
+        if failed:
+            self.get_logger().error(f'{len(failed)} of {total} scenarios failed: '
+                                    + ', '.join(failed))
+        else:
+            self.get_logger().info(f'all {total} scenarios ok')
+        # Markers are latched (transient local): give running subscribers time to discover
+        # this node, then to acknowledge the last markers, before it leaves the graph.
+        while (remaining := self._started + DISCOVERY_GRACE - time.monotonic()) > 0.0:
+            self._spinner.spin_once(timeout_sec=remaining)
+        self._marker_pub.wait_for_all_acked(Duration(seconds=self.service_timeout))
+        return not failed
+
+    def run_scenario(self, index: int, scenario: Scenario) -> str:
+        """Run one scenario on every physics node; return 'ok' or a one-line failure."""
+        parameters = scenario.as_dict()
+        self._publish_marker(ScenarioMarker('start', scenario.name, index,
+                                            dict(parameters)))
+        self.get_logger().info(
+            f'scenario {index + 1}/{len(self.scenarios)} {scenario.name}: '
+            + ', '.join(f'{k}={v!r}' for k, v in parameters.items()))
+        runs: dict[str, int] = {}
+        try:
+            for node in self.physics_nodes:
+                self._set_parameters(node, parameters)
+            for node in self.physics_nodes:
+                runs[node] = self._start(node)
+            finals = self._wait_for_finals(runs)
+            failures = [f'{node} {values.get(names.STATUS_KEY_PHASE, "?")}: '
+                        f'{values.get(names.STATUS_KEY_REASON, "")}'
+                        for node, values in finals.items()
+                        if values.get(names.STATUS_KEY_PHASE) != names.PHASE_SETTLED]
+            outcome = '; '.join(failures) if failures else OUTCOME_OK
+            for node, values in finals.items():
+                self.get_logger().info(
+                    f'{scenario.name}: {node} run {runs[node]} '
+                    f'{values.get(names.STATUS_KEY_PHASE)} at sim time '
+                    f'{values.get(names.STATUS_KEY_SIM_TIME)} s, peak force '
+                    f'{values.get(names.STATUS_KEY_PEAK_FORCE)} N, dissipated '
+                    f'{values.get(names.STATUS_KEY_DISSIPATED)} J of '
+                    f'{values.get(names.STATUS_KEY_EXPECTED)} J, '
+                    f'{values.get(names.STATUS_KEY_PUBLISHED)} wrench messages')
+        except ScenarioError as err:
+            outcome = str(err)
+            self._reset_unfinished(runs)
+        self._publish_marker(ScenarioMarker('end', scenario.name, index, dict(parameters),
+                                            outcome=outcome))
+        if outcome == OUTCOME_OK:
+            self.get_logger().info(f'scenario {scenario.name}: ok')
+        else:
+            self.get_logger().error(f'scenario {scenario.name}: {outcome}')
+        return outcome
+
+    def _await_marker_subscriber(self) -> None:
+        deadline = time.monotonic() + self.service_timeout
+        while self._marker_pub.get_subscription_count() == 0:
+            if time.monotonic() >= deadline:
+                self.get_logger().warning(
+                    f'no subscriber on {self._marker_pub.topic_name} after '
+                    f'{self.service_timeout:g} s; starting anyway')
+                return
+            self._spinner.spin_once(timeout_sec=0.05)
+
+    # -- service calls -------------------------------------------------------------------------
+
+    def _call(self, client: Client, request: Any) -> Any:
+        if not client.wait_for_service(timeout_sec=self.service_timeout):
+            if not self.context.ok():
+                raise ExternalShutdownException()  # SIGINT or SIGTERM while waiting
+            raise ScenarioError(f'{client.srv_name} not available after '
+                                f'{self.service_timeout:g} s (is the node running?)')
+        future = client.call_async(request)
+        self._spinner.spin_until_future_complete(future, timeout_sec=self.service_timeout)
+        if not future.done():
+            client.remove_pending_request(future)
+            raise ScenarioError(f'{client.srv_name} did not answer within '
+                                f'{self.service_timeout:g} s')
+        return future.result()
+
+    def _set_parameters(self, node: str, parameters: dict[str, Value]) -> None:
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(name, value=list(v) if isinstance(v, tuple) else v).to_parameter_msg()
+            for name, v in parameters.items()])
+        response = self._call(self._set_clients[node], request)
+        result: SetParametersResult = response.result
+        if not result.successful:
+            raise ScenarioError(
+                f'{node} rejected ' + ', '.join(f'{k}={v!r}' for k, v in parameters.items())
+                + f': {result.reason}')
+
+    def _start(self, node: str) -> int:
+        response = self._call(self._start_clients[node], Trigger.Request())
+        message: str = response.message
+        if not response.success:
+            raise ScenarioError(f'{node}/start refused: {message}')
+        if not message.startswith(names.START_REPLY_PREFIX):
+            raise ScenarioError(f'{node}/start answered {message!r}, not '
+                                f'{names.START_REPLY_PREFIX!r}<run>')
+        return int(message[len(names.START_REPLY_PREFIX):])
+
+    def _reset_unfinished(self, runs: dict[str, int]) -> None:
+        """Stop runs still going after a failure, so the next scenario can set parameters."""
+        for node, run in runs.items():
+            if run in self._status[node].finals:
+                continue
+            try:
+                self._call(self._reset_clients[node], Trigger.Request())
+                self.get_logger().warning(f'{node}: reset run {run}')
+            except ScenarioError as err:
+                self.get_logger().error(f'{node}: could not reset run {run}: {err}')
+
+    # -- dock/status ---------------------------------------------------------------------------
+
+    def _on_status(self, msg: DiagnosticStatus) -> None:
+        status = self._status.get(msg.name)
+        if status is None:
+            return  # another physics node on the same topic
+        values = {kv.key: kv.value for kv in msg.values}
+        try:
+            run = int(values.get(names.STATUS_KEY_RUN, ''))
+        except ValueError:
+            return
+        if run >= status.run:  # a late joiner gets older runs' latched statuses too
+            status.run = run
+            status.phase = values.get(names.STATUS_KEY_PHASE, '')
+            status.sim_time = values.get(names.STATUS_KEY_SIM_TIME, '')
+        if names.STATUS_KEY_PUBLISHED in values:
+            status.finals[run] = values
+
+    def _wait_for_finals(self, runs: dict[str, int]) -> dict[str, dict[str, str]]:
+        deadline = time.monotonic() + self.scenario_timeout
+        while True:
+            finals = {node: self._status[node].finals.get(run) for node, run in runs.items()}
+            missing = [node for node, values in finals.items() if values is None]
+            if not missing:
+                return {node: values for node, values in finals.items() if values is not None}
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise ScenarioError('timed out after {:g} s waiting for {}'.format(
+                    self.scenario_timeout, ', '.join(self._describe(n, runs[n])
+                                                     for n in missing)))
+            self._spinner.spin_once(timeout_sec=min(0.1, remaining))
+
+    def _describe(self, node: str, run: int) -> str:
+        status = self._status[node]
+        if status.run != run:
+            return f'{node} run {run} (no dock/status of that run on {status_topic(node)})'
+        return f'{node} run {run} (last status: {status.phase} at sim time {status.sim_time} s)'
+
+    def _publish_marker(self, marker: ScenarioMarker) -> None:
+        self._marker_pub.publish(String(data=marker.encode()))
+
+    def destroy_node(self) -> None:
+        self._spinner.shutdown()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node: ScenarioNode | None = None
+    code = EXIT_FAILED
+    try:
+        node = ScenarioNode()
+        code = EXIT_OK if node.run_all() else EXIT_FAILED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ParameterValueError, InvalidParameterValueException,
+            InvalidParameterTypeException) as err:
+        # An unusable scenario list or parameter: one line, not a traceback.
+        print(f'{names.SCENARIO_NODE}: error: {err}', file=sys.stderr)
+        code = EXIT_CONFIG
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
