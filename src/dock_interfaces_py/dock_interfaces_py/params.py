@@ -255,6 +255,12 @@ PHYSICS_NODE_PARAMS: tuple[ParamSpec, ...] = CORE_PARAMS + (
             'Sim seconds per wall second; 0 runs as fast as the subscribers take messages'),
     ParamSpec('publish_clock', ParamType.BOOL, False,
               'Publish rosgraph_msgs/Clock on /clock (only one node of a graph should)'),
+    ParamSpec('min_subscribers', ParamType.INTEGER, 0,
+              'A run steps only once dock/wrench and dock/state (and /clock) each have this many '
+              'matched subscribers, so none of its messages is lost to discovery; the run fails '
+              'if they do not match within subscriber_timeout', '', 0, 100),
+    _double('subscriber_timeout', 10.0, 's', 0.0, 600.0,
+            'Wall time a run waits for min_subscribers'),
 )
 
 SCENARIO_NODE_PARAMS: tuple[ParamSpec, ...] = (

@@ -34,14 +34,18 @@ class QosSpec:
     depth: int
 
 
-# Sample streams (1 kHz sim time, far faster with real_time_factor 0): reliable so the
-# recorder sees every message, and a deep queue so a briefly slow reader does not drop any.
-STREAM_QOS: Final = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, History.KEEP_LAST, 1000)
+# Sample streams (1 kHz sim time, far faster with real_time_factor 0). Reliable with KEEP_ALL
+# is DDS flow control: a reliable writer keeps every sample until each reliable reader has
+# acknowledged it, so a reader that falls behind slows the publisher instead of losing data.
+# KEEP_LAST 1000 lost 0.4-10 % of a full-speed stream on this 2-core machine under load (the
+# history overwrote samples before they were resent). Best-effort readers, like rclpy's own
+# /clock subscription, never throttle the writer. Depth only sizes reader queues here.
+STREAM_QOS: Final = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, History.KEEP_ALL, 1000)
 # Low-rate events (status, scenario markers): latched, so a late subscriber sees the latest.
 EVENT_QOS: Final = QosSpec(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, History.KEEP_LAST,
                            100)
-# /clock: reliable publisher; rclpy's own /clock subscriber is best effort depth 1, compatible.
-CLOCK_QOS: Final = QosSpec(Reliability.RELIABLE, Durability.VOLATILE, History.KEEP_LAST, 100)
+# /clock advances every step, as fast as the stream: the same flow control.
+CLOCK_QOS: Final = STREAM_QOS
 
 TOPIC_QOS: Final = {
     names.WRENCH_TOPIC: STREAM_QOS,

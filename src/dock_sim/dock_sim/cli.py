@@ -13,6 +13,7 @@ from dock_sim.core.errors import DockSimError
 # verb -> (module in dock_sim.verbs, one-line help). Every verb module is imported to build
 # the parser, so keep their top-level imports light (no pybullet, rclpy or matplotlib).
 VERBS: dict[str, tuple[str, str]] = {
+    'demo': ('demo', 'run the whole graph over TABLE II, record a bag, analyse it'),
     'simulate': ('simulate', 'run the headless physics core (no ROS graph)'),
     'analyze': ('analyze', 'compare the models from a recorded bag: plots, tables, report.md'),
     'replay': ('replay', 'republish a bag on its original topics with the recorded timing'),

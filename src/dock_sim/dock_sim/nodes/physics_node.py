@@ -59,6 +59,8 @@ class RunSettings:
     publish_period_steps: int
     real_time_factor: float
     publish_clock: bool
+    min_subscribers: int
+    subscriber_timeout: float
 
 
 def run_settings(values: Mapping[str, object], changed: Collection[str] = ()) -> RunSettings:
@@ -82,7 +84,9 @@ def run_settings(values: Mapping[str, object], changed: Collection[str] = ()) ->
                   f'time steps (1 / (publish_rate * time_step) is {steps:.6g})')
     return RunSettings(config, period,
                        float(values['real_time_factor']),  # type: ignore[arg-type]
-                       bool(values['publish_clock']))
+                       bool(values['publish_clock']),
+                       int(values['min_subscribers']),  # type: ignore[call-overload]
+                       float(values['subscriber_timeout']))  # type: ignore[arg-type]
 
 
 def rejected(reason: str) -> SetParametersResult:
@@ -311,9 +315,12 @@ class PhysicsNode(Node):
         publish_state = self._state_pub.publish
         publish_clock = self._clock_publisher().publish if run.settings.publish_clock else None
         phase = names.PHASE_IDLE
-        wall_start = time.monotonic()
-        next_status = wall_start + STATUS_PERIOD
         try:
+            unmatched = self._await_subscribers(run)
+            if unmatched:
+                sim.fail(unmatched)
+            wall_start = time.monotonic()
+            next_status = wall_start + STATUS_PERIOD
             while not sim.done:
                 if stop.is_set():
                     sim.fail('reset during the run')
@@ -350,6 +357,33 @@ class PhysicsNode(Node):
             # SIGINT or SIGTERM shut the context down mid-run: nothing left to publish to.
         finally:
             self._end_run(run)
+
+    def _await_subscribers(self, run: Run) -> str:
+        """Wait until every sample stream has min_subscribers matched readers.
+
+        A reliable KEEP_ALL writer loses nothing to a matched reader, but a reader that is
+        still being discovered when the run begins misses its first messages. Returns '' when
+        matched, else the reason the run fails.
+        """
+        wanted = run.settings.min_subscribers
+        if wanted <= 0:
+            return ''
+        streams = [self._wrench_pub, self._state_pub]
+        if run.settings.publish_clock:
+            streams.append(self._clock_publisher())
+        deadline = time.monotonic() + run.settings.subscriber_timeout
+        while True:
+            counts = [pub.get_subscription_count() for pub in streams]
+            if min(counts) >= wanted:
+                return ''
+            if run.stop.is_set():
+                return 'reset while waiting for subscribers'
+            if time.monotonic() >= deadline:
+                missing = [pub.topic_name for pub, n in zip(streams, counts) if n < wanted]
+                return (f'min_subscribers: {wanted} matched subscriber(s) wanted on '
+                        f'{", ".join(missing)}, not there within '
+                        f'{run.settings.subscriber_timeout:g} s')
+            run.stop.wait(0.02)
 
     def _end_run(self, run: Run) -> None:
         sim = run.sim

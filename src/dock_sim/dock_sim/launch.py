@@ -1,0 +1,142 @@
+"""Start and stop a graph of node processes on an isolated local ROS domain (no launch)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+# ROS 2 domain ids 0..101 are safe with the default port mapping; 0 is everyone's default.
+DOMAIN_ID_RANGE = range(1, 102)
+
+
+def pick_domain_id(salt: int = 0) -> int:
+    """A domain id derived from the process id, so concurrent graphs do not share one."""
+    span = len(DOMAIN_ID_RANGE)
+    return DOMAIN_ID_RANGE.start + (os.getpid() * 7 + salt) % span
+
+
+def graph_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of a graph: its own domain, discovery kept on this host."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    # Log lines as `[node] message`, without the timestamp noise of the default format.
+    env.setdefault('RCUTILS_CONSOLE_OUTPUT_FORMAT', '[{severity}] [{name}]: {message}')
+    return env
+
+
+def node_command(module: str, ros_args: Sequence[str] = ()) -> list[str]:
+    """`python -m dock_sim.nodes.<module> --ros-args ...` in this interpreter."""
+    command = [sys.executable, '-m', f'dock_sim.nodes.{module}']
+    if ros_args:
+        command += ['--ros-args', *ros_args]
+    return command
+
+
+@dataclass
+class NodeProcess:
+    """One running node, its output relayed line by line."""
+
+    name: str
+    process: subprocess.Popen[str]
+    lines: list[str] = field(default_factory=list)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.process.poll()
+
+
+class Graph:
+    """Processes of one graph; stopping it leaves none behind.
+
+    Each process starts in its own session, so a signal reaches it and its children alone and
+    the caller's Ctrl-C does not hit the nodes before the graph shuts them down in order.
+    """
+
+    def __init__(self, domain_id: int, log: Callable[[str], None] | None = None,
+                 log_dir: Path | None = None) -> None:
+        self.domain_id = domain_id
+        self.env = graph_environment(domain_id)
+        self.nodes: list[NodeProcess] = []
+        self._log = log
+        self._log_dir = log_dir
+
+    def start(self, name: str, command: Sequence[str]) -> NodeProcess:
+        process = subprocess.Popen(
+            list(command), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, bufsize=1, start_new_session=True)
+        node = NodeProcess(name, process)
+        self.nodes.append(node)
+        sink: IO[str] | None = None
+        if self._log_dir is not None:
+            self._log_dir.mkdir(parents=True, exist_ok=True)
+            sink = (self._log_dir / f"{name.replace('/', '.')}.log").open('w', encoding='utf-8')
+        threading.Thread(target=self._relay, args=(node, sink), daemon=True).start()
+        return node
+
+    def _relay(self, node: NodeProcess, sink: IO[str] | None) -> None:
+        assert node.process.stdout is not None
+        for line in node.process.stdout:
+            line = line.rstrip('\n')
+            node.lines.append(line)
+            if sink is not None:
+                sink.write(line + '\n')
+                sink.flush()
+            if self._log is not None:
+                self._log(f'{node.name}: {line}')
+        if sink is not None:
+            sink.close()
+
+    def wait(self, node: NodeProcess, timeout: float) -> int | None:
+        """Wait for a node to exit; None if it is still running after `timeout` seconds."""
+        try:
+            return node.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def interrupt(self, node: NodeProcess, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL, each given `timeout` seconds to work."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if node.process.poll() is not None:
+                break
+            try:
+                os.killpg(node.process.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                node.process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        code = node.process.wait(timeout=timeout)
+        return code
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """Stop every node still running, newest first."""
+        for node in reversed(self.nodes):
+            if node.process.poll() is None:
+                self.interrupt(node, timeout)
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def wait_until(condition: Callable[[], bool], timeout: float, period: float = 0.05) -> bool:
+    """Poll `condition` until it holds or `timeout` seconds pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(period)
+    return condition()
