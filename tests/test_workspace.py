@@ -54,3 +54,37 @@ def test_installed_simulate_runs_from_the_install_tree(install: Path) -> None:
     first, _, rest = done.stdout.partition('\n')
     assert first.startswith(str(install)), first
     assert json.loads(rest)['steps'] == 50
+
+
+def test_graph_runs_from_the_install_tree(install: Path, tmp_path: Path) -> None:
+    """The README's by-hand recipe: source install/setup.bash, start the nodes from lib/."""
+    from dock_sim.launch import Graph, pick_domain_id
+
+    lib = install / 'dock_sim' / 'lib' / 'dock_sim'
+    share = install / 'dock_sim' / 'share' / 'dock_sim' / 'config'
+    scenarios = tmp_path / 'one.yaml'
+    scenarios.write_text('/**/scenario_node:\n  ros__parameters:\n'
+                         '    scenario_names: [case1]\n'
+                         '    case1: {relative_velocity: 0.4, pitch_deg: 0.0, duration: 9.0}\n')
+    bag = tmp_path / 'bag'
+
+    def sourced(exe: str, *ros_args: str) -> list[str]:
+        args = ' '.join(ros_args)
+        return ['bash', '-c', f'source {install}/setup.bash && exec {lib / exe} --ros-args '
+                              f'{args}']
+
+    with Graph(pick_domain_id(salt=31)) as graph:
+        recorder = graph.start('recorder', sourced('recorder_node', '-p', f'output:={bag}'))
+        for ns in ('equivalent', 'two_body'):
+            graph.start(ns, sourced('physics_node', '-r', f'__ns:=/{ns}', '--params-file',
+                                    str(share / 'platform.yaml'), '-p', f'model:={ns}',
+                                    '-p', 'real_time_factor:=0.0', '-p', 'min_subscribers:=1'))
+        scenario = graph.start('scenario', sourced(
+            'scenario_node', '--params-file', str(scenarios), '-p', 'wait_for_subscribers:=true'))
+        code = graph.wait(scenario, timeout=120.0)
+        assert code == 0, '\n'.join(scenario.lines[-20:])
+        assert graph.interrupt(recorder, timeout=30.0) == 0
+    lines = '\n'.join(recorder.lines)
+    assert '/equivalent/dock/wrench: 9000 messages' in lines, lines
+    assert '/two_body/dock/wrench: 9000 messages' in lines, lines
+    assert (bag / 'metadata.yaml').is_file()
