@@ -16,6 +16,7 @@ import dock_interfaces_py.names, dock_interfaces_py.params, dock_interfaces_py.q
 import dock_interfaces_py.markers
 import dock_sim.core.config, dock_sim.core.simulation, dock_sim.core.scenarios
 import dock_sim.cli, dock_sim.verbs.simulate
+import dock_sim.bench.core, dock_sim.verbs.bench  # the core bench row must not need ROS either
 from dock_sim.core.simulation import run
 from dock_sim.core.config import SimConfig
 result = run(SimConfig.from_params({'duration': 0.05}))

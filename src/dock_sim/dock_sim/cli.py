@@ -18,6 +18,7 @@ VERBS: dict[str, tuple[str, str]] = {
     'analyze': ('analyze', 'compare the models from a recorded bag: plots, tables, report.md'),
     'replay': ('replay', 'republish a bag on its original topics with the recorded timing'),
     'params': ('params', 'print every parameter of the graph as a Markdown table'),
+    'bench': ('bench', 'measure the core against bare pybullet; writes bench/results.json'),
     'sweep': ('sweep', 'run a grid or Monte Carlo dispersion sweep over the docking envelope'),
 }
 

@@ -14,6 +14,7 @@ from dock_sim.core import equations
 from dock_sim.core.config import Model, SimConfig
 from dock_sim.core.errors import DivergenceError
 from dock_sim.core.geometry import Array
+from dock_sim.core.linalg3 import dot, mat_t_vec, to_array
 from dock_sim.core.platform import BodyState, DockingPlatform
 
 
@@ -149,14 +150,17 @@ class Simulation:
         self._energy_slack = config.energy_tolerance * max(self.expected_dissipated_energy,
                                                            1e-12)
         self._last: Sample | None = None
+        # Read once: SimConfig.steps is computed on each access.
+        self._steps = config.steps
+        self._time_step = config.time_step
 
     @property
     def time(self) -> float:
-        return self.step_index * self.config.time_step
+        return self.step_index * self._time_step
 
     @property
     def done(self) -> bool:
-        return self.step_index >= self.config.steps or self.phase == names.PHASE_FAILED
+        return self.step_index >= self._steps or self.phase == names.PHASE_FAILED
 
     def close(self) -> None:
         self.platform.close()
@@ -176,37 +180,41 @@ class Simulation:
             DivergenceError: a non-finite value or energy growth beyond the tolerance.
         """
         platform = self.platform
-        t = self.time
-        chaser, ring, target = platform.states()
-        loads, *forces = platform.loads(chaser, ring, target)
+        t = self.step_index * self._time_step
+        snapshot = platform.snapshot()
+        loads = platform.evaluate(snapshot)
 
-        kinetic = platform.kinetic_energy((chaser, ring, target))
-        energy = Energy(kinetic, loads.stored_energy, self._dissipated)
+        kinetic = platform.kinetic_energy_of(snapshot.kinematics)
         total = kinetic + loads.stored_energy
-        if not (math.isfinite(total) and np.all(np.isfinite(loads.force))
-                and np.all(np.isfinite(loads.torque))):
+        # A NaN or an infinity anywhere in the sum makes the sum non-finite.
+        if not math.isfinite(total + sum(loads.force) + sum(loads.torque)):
             raise DivergenceError(t, 'non-finite state or load')
         if total > self.initial_energy + self._energy_slack:
             raise DivergenceError(
                 t, f'energy grew to {total:.6g} J from {self.initial_energy:.6g} J; reduce '
                    f'time_step or contact.stiffness')
 
-        rotation = target.rotation
-        force = rotation.T @ loads.force
-        torque = rotation.T @ loads.torque
-        magnitude = float(np.linalg.norm(force))
+        # The docking wrench in target_port axes.
+        rotation = snapshot.kinematics[2].rotation
+        force = mat_t_vec(rotation, loads.force)
+        torque = mat_t_vec(rotation, loads.torque)
+        magnitude = math.sqrt(dot(force, force))
         if magnitude > self.peak_force:
             self.peak_force = magnitude
             self.peak_force_time = t
+        chaser, ring, target = snapshot.states
         self._update_phase(t, chaser, ring, loads.contact_vertices, magnitude)
 
-        sample = Sample(t, self.phase, force, torque, loads.leg_force, loads.leg_stroke,
-                        chaser, ring, target, energy)
+        # One array holds the four outputs: numpy's cost is per array, not per element.
+        values = to_array(force + torque + loads.leg_force + loads.leg_stroke)
+        sample = Sample(t, self.phase, values[0:3], values[3:6], values[6:12], values[12:18],
+                        chaser, ring, target,
+                        Energy(kinetic, loads.stored_energy, self._dissipated))
         self._last = sample
-        platform.apply_and_step((chaser, ring, target), tuple(forces))  # type: ignore[arg-type]
-        self._dissipated += loads.dissipation_rate * self.config.time_step
+        platform.apply_and_step(snapshot, loads)
+        self._dissipated += loads.dissipation_rate * self._time_step
         self.step_index += 1
-        if self.step_index >= self.config.steps:
+        if self.step_index >= self._steps:
             self._finish()
         return sample
 

@@ -1,0 +1,40 @@
+"""`dock-sim bench`: run benchmark rows, print their table, write bench/results.json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from dock_sim.bench import registry, report
+from dock_sim.verbs.simulate import write_atomic
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--smoke', action='store_true',
+                        help='run each row tiny (about a second in all) and only check that '
+                             'numbers come out')
+    parser.add_argument('--rows', default=','.join(registry.ROWS), metavar='ROW[,ROW...]',
+                        help=f'rows to run (default: all of {", ".join(registry.ROWS)})')
+    parser.add_argument('--repeats', type=_positive_int, default=5, metavar='N',
+                        help='measurements of each side per case; the best counts (default 5)')
+    parser.add_argument('--out', type=Path, default=Path('bench/results.json'),
+                        metavar='PATH', help='results document (default bench/results.json)')
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text!r} rejected; allowed: an integer >= 1')
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    names = registry.parse_rows(args.rows)
+    options = registry.BenchOptions(smoke=args.smoke, repeats=args.repeats)
+    started = report.machine()
+    rows = registry.run_rows(names, options)
+    print(report.table(rows), flush=True)
+    doc = report.document(rows, smoke=args.smoke, started=started)
+    write_atomic(args.out, json.dumps(doc, indent=2) + '\n')
+    return 0

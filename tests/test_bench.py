@@ -1,0 +1,90 @@
+"""`dock-sim bench`: the smoke run gives finite positive numbers; PASS and MISS by the targets."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dock_sim.bench.errors import BenchError
+from dock_sim.bench.registry import MISS, PASS, ROWS, SMOKE, parse_rows, status_of
+
+
+def dock_sim(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, '-m', 'dock_sim.cli', *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def positive(value: object) -> bool:
+    return isinstance(value, float) and math.isfinite(value) and value > 0.0
+
+
+def test_smoke_core_row_writes_finite_positive_numbers(tmp_path: Path) -> None:
+    out = tmp_path / 'bench' / 'results.json'
+    done = dock_sim('bench', '--smoke', '--rows', 'core', '--out', str(out))
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(out.read_text())
+    assert doc['smoke'] is True
+    assert doc['machine']['nproc'] >= 1 and doc['machine']['cpu']
+    assert doc['machine']['python'] == '.'.join(map(str, sys.version_info[:3]))
+    [row] = doc['rows']
+    assert row['row'] == 'core' and row['unit'] == 'steps/s' and row['status'] == SMOKE
+    assert row['target'] == {'real_time_factor': 20.0, 'ratio': 0.25}
+    assert [case['case'] for case in row['cases']] == [
+        'equivalent/table2_case1', 'two_body/table2_case1',
+        'equivalent/table2_case2', 'two_body/table2_case2']
+    for case in row['cases']:
+        for key in ('measured', 'ceiling', 'ratio', 'median_measured', 'median_ceiling'):
+            assert positive(case[key]), (case['case'], key, case[key])
+        assert all(positive(v) for v in case['metrics'].values()), case
+        assert case['ratio'] == pytest.approx(case['measured'] / case['ceiling'], rel=1e-12)
+        # 1 ms steps: the real-time factor is the step rate over a thousand.
+        assert case['metrics']['real_time_factor'] == pytest.approx(case['measured'] / 1000.0)
+    assert row['ratio'] == min(case['ratio'] for case in row['cases'])
+    # The table: a header, a rule and one line per case.
+    lines = done.stdout.strip().splitlines()
+    assert lines[0].startswith('| row | case |') and len(lines) == 2 + 4
+
+
+def test_unknown_row_is_one_line_exit_2_and_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / 'results.json'
+    done = dock_sim('bench', '--smoke', '--rows', 'core,warp', '--out', str(out))
+    assert done.returncode == 2
+    assert f"unknown bench row 'warp'; known rows: {', '.join(ROWS)}" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+TARGET = {'real_time_factor': 20.0, 'ratio': 0.25}
+
+
+@pytest.mark.parametrize(('metrics', 'smoke', 'expected'), [
+    ({'real_time_factor': 30.0, 'ratio': 0.3}, False, PASS),
+    ({'real_time_factor': 20.0, 'ratio': 0.25}, False, PASS),   # targets are inclusive
+    ({'real_time_factor': 19.9, 'ratio': 0.3}, False, MISS),
+    ({'real_time_factor': 30.0, 'ratio': 0.1}, False, MISS),
+    ({'real_time_factor': 1.0, 'ratio': 0.01}, True, SMOKE),   # smoke ignores the size
+])
+def test_status_by_targets(metrics: dict[str, float], smoke: bool, expected: str) -> None:
+    assert status_of(metrics, TARGET, smoke=smoke) == expected
+
+
+@pytest.mark.parametrize('metrics', [
+    {'real_time_factor': float('nan'), 'ratio': 0.3},
+    {'real_time_factor': 30.0, 'ratio': 0.0},
+    {'real_time_factor': 30.0},                                # a targeted metric is missing
+])
+def test_status_rejects_unusable_numbers_even_in_smoke(metrics: dict[str, float]) -> None:
+    with pytest.raises(BenchError, match='expected a finite positive number'):
+        status_of(metrics, TARGET, smoke=True)
+
+
+def test_rows_parse_by_name() -> None:
+    assert parse_rows('core') == ['core']
+    assert parse_rows(' core , core') == ['core', 'core']
+    with pytest.raises(BenchError, match="unknown bench row ''"):
+        parse_rows('core,')
