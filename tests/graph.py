@@ -41,6 +41,7 @@ from std_srvs.srv import Trigger
 from dock_interfaces_py import names
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import qos_profile
+from dock_sim.launch import OFF_HOST_DISCOVERY
 
 ROOT = Path(__file__).resolve().parents[1]
 PLATFORM_YAML = ROOT / 'config' / 'platform.yaml'
@@ -198,6 +199,8 @@ class Client:
 
     def __init__(self, domain: int, name: str = 'test_client') -> None:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        for variable in OFF_HOST_DISCOVERY:
+            os.environ.pop(variable, None)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node(name, context=self.context)
@@ -266,7 +269,8 @@ class Graph:
         self.env = {**os.environ, 'ROS_DOMAIN_ID': str(self.domain),
                     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1',
                     'RCUTILS_LOGGING_BUFFERED_STREAM': '0', 'DOCK_SIM_GRAPH': self.token}
-        self.env.pop('ROS_LOCALHOST_ONLY', None)
+        for name in OFF_HOST_DISCOVERY:
+            self.env.pop(name, None)
         self.processes: list[NodeProcess] = []
         self._clients: list[Client] = []
 

@@ -134,8 +134,10 @@ def test_physics_node_declares_every_spec_with_its_descriptor(physics: PhysicsGr
 
 
 @pytest.mark.parametrize('params, expected', [
-    # rclpy checks the descriptor range while declaring, with its own wording.
-    pytest.param({'pitch_deg': 200.0}, 'Parameter pitch_deg out of range', id='range'),
+    # Checked against the spec before rclpy's descriptor check, so the reason names the range.
+    pytest.param({'pitch_deg': 200.0},
+                 'pitch_deg: 200.0 (double) rejected; allowed: a double in [-30, 30] deg',
+                 id='range'),
     pytest.param({'ring__face_width': 0.7},
                  'ring.face_width: 0.7 rejected; allowed: below the ring radius (0.6 m)',
                  id='cross-field'),

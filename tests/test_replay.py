@@ -126,8 +126,9 @@ def test_replay_republishes_every_message(bag: Path, tmp_path: Path,
 
 
 @pytest.mark.parametrize('offered,want', [
+    # The sample streams' flow control (KEEP_ALL) survives the replay.
     ([qos.STREAM_QOS], (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE,
-                        HistoryPolicy.KEEP_LAST, 1000)),
+                        HistoryPolicy.KEEP_ALL, 1000)),
     ([qos.EVENT_QOS], (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL,
                        HistoryPolicy.KEEP_LAST, 100)),
     # Two publishers on one topic: the offer that serves both publishers' subscribers.

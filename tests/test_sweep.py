@@ -320,7 +320,8 @@ def test_not_yaml_and_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture
     bad = tmp_path / 'bad.yaml'
     bad.write_text('axes: [unclosed\n')
     assert cli.main(['sweep', str(bad), '--out', str(tmp_path / 'o')]) == 2
-    assert capsys.readouterr().err == f'dock-sim sweep: error: {bad}: not valid YAML at line 2\n'
+    assert capsys.readouterr().err == (f'dock-sim sweep: error: {bad}: not valid YAML at line 2: '
+                                       f"expected ',' or ']', but got '<stream end>'\n")
     assert cli.main(['sweep', str(tmp_path / 'none.yaml'), '--out', str(tmp_path)]) == 2
     assert 'cannot read sweep spec' in capsys.readouterr().err
 

@@ -14,5 +14,7 @@ class ParameterValueError(InterfaceError, ValueError):
     """
 
     def __init__(self, name: str, message: str) -> None:
-        super().__init__(f'{name}: {message}')
+        # A name from a file or the command line may hold anything, a newline too.
+        shown = name if name.isprintable() else repr(name)
+        super().__init__(f'{shown}: {message}')
         self.name = name

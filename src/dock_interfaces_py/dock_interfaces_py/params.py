@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -143,6 +144,8 @@ def _num(x: float) -> str:
 
 
 def _type_name(value: object) -> str:
+    if value is None:
+        return 'not set'
     if isinstance(value, bool):
         return 'bool'
     if isinstance(value, int):
@@ -300,6 +303,13 @@ SCENARIO_KEYS: tuple[str, ...] = (
     'yaw_rate_deg_s', 'target.velocity', 'duration')
 
 
+def unknown_parameter(name: str, known: Iterable[str]) -> ParameterValueError:
+    """The error for a name that is not a parameter, with the closest known name as a hint."""
+    close = difflib.get_close_matches(name, list(known), n=1)
+    hint = f'; did you mean {close[0]}?' if close else ''
+    return ParameterValueError(name, f'unknown parameter{hint}')
+
+
 def spec(name: str, specs: Mapping[str, ParamSpec] = CORE_SPECS) -> ParamSpec:
     """Look up a spec by its ROS parameter name.
 
@@ -309,7 +319,7 @@ def spec(name: str, specs: Mapping[str, ParamSpec] = CORE_SPECS) -> ParamSpec:
     try:
         return specs[name]
     except KeyError:
-        raise ParameterValueError(name, 'unknown parameter') from None
+        raise unknown_parameter(name, specs) from None
 
 
 def validate_all(values: Mapping[str, object],

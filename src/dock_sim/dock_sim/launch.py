@@ -15,6 +15,9 @@ from typing import IO
 
 # ROS 2 domain ids 0..101 are safe with the default port mapping; 0 is everyone's default.
 DOMAIN_ID_RANGE = range(1, 102)
+# Settings that would take discovery off this host despite the LOCALHOST range: static peers
+# (added to any range), a Fast DDS discovery server, and the deprecated localhost switch.
+OFF_HOST_DISCOVERY = ('ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER', 'ROS_LOCALHOST_ONLY')
 
 
 def pick_domain_id(salt: int = 0) -> int:
@@ -26,6 +29,8 @@ def pick_domain_id(salt: int = 0) -> int:
 def graph_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
     """The environment of a graph: its own domain, discovery kept on this host."""
     env = dict(os.environ if base is None else base)
+    for name in OFF_HOST_DISCOVERY:
+        env.pop(name, None)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'

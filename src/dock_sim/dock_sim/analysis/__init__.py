@@ -33,10 +33,17 @@ def measure(content: BagContent) -> Analysis:
         rows += mine.values()
         for row in mine.values():
             if row.wrench_published is not None and row.wrench_published != row.wrench_messages:
+                content.partial = True
                 content.notes.append(
                     f'{scenario.name}/{row.model}: the physics node published '
                     f'{row.wrench_published} wrench messages, the bag holds '
                     f'{row.wrench_messages}')
+            elif row.wrench_published is None and content.statuses.get(row.model):
+                # Only the final status of a run carries wrench_published.
+                content.partial = True
+                content.notes.append(
+                    f'{scenario.name}/{row.model}: no final dock/status in the bag (the run '
+                    f'was cut short, or its status lost); its metrics cover what was recorded')
         comparisons += compare(scenario, mine)
     return Analysis(content, found, rows, comparisons)
 

@@ -19,9 +19,10 @@ from rosbags.typesys.store import Typestore
 from dock_sim.core.errors import BagError
 
 STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
-# What rosbags and the storage libraries raise on a truncated or corrupt file.
+# What rosbags and the storage libraries raise on a truncated or corrupt file. A damaged
+# record length makes rosbags allocate that many bytes: MemoryError or OverflowError.
 _READ_ERRORS = (ReaderError, AnyReaderError, SerdeError, OSError, EOFError, struct.error,
-                ValueError, KeyError, IndexError, apsw.Error)
+                ValueError, KeyError, IndexError, MemoryError, OverflowError, apsw.Error)
 
 
 class BagTopic(NamedTuple):
@@ -120,7 +121,8 @@ class Bag:
         """
         try:
             return self.typestore.deserialize_cdr(raw, msgtype)
-        except (SerdeError, ValueError, IndexError, KeyError, struct.error) as err:
+        except (SerdeError, ValueError, IndexError, KeyError, struct.error, MemoryError,
+                OverflowError) as err:
             raise BagError(f'{self.path}: a {msgtype} message on {topic or "?"} cannot be '
                            f'decoded: {_reason(err)}') from None
 
@@ -154,5 +156,7 @@ def _reader_files(reader: object, path: Path) -> list[Path]:
 
 
 def _reason(err: BaseException) -> str:
+    if isinstance(err, (MemoryError, OverflowError)):
+        return 'a record length far beyond the file'
     text = ' '.join(str(a) for a in err.args) if err.args else ''
     return (text or type(err).__name__).splitlines()[0]

@@ -95,6 +95,10 @@ class BagContent:
     statuses: dict[str, list[Status]]            # by model
     markers: list[tuple[int, ScenarioMarker]]    # (log time, marker)
     notes: list[str] = field(default_factory=list)
+    # True where the results cover less than the bag should hold: no metadata.yaml, fewer (or
+    # more) messages read than the bag lists, a wrench that is not finite, a run without its
+    # final status. `notes` say why.
+    partial: bool = False
 
 
 def model_of(namespace: str) -> str:
@@ -125,13 +129,38 @@ def read_bag(path: Path | str, *, fast: bool = True) -> BagContent:
                            and info.msgtype == names.SCENARIO_TYPE]
         wanted = [*wrench_topics.values(), *status_topics, *scenario_topics]
         raw = bag.collect(wanted)
+        notes: list[str] = []
+        short = False
+        for topic in wanted:
+            # A damaged chunk or page can end a read early without an error.
+            counted, read = topics[topic].messages, len(raw[topic][0])
+            if read != counted:
+                short = True
+                notes.append(f'{topic}: {read} messages read of the {counted} the bag lists '
+                             f'(damaged bag?); the results are partial')
 
         wrench: dict[str, WrenchColumns] = {}
         by_model = {model_of(ns): topic for ns, topic in wrench_topics.items()}
         for model, topic in by_model.items():
             stamps, raws = raw[topic]
-            wrench[model] = (decode_wrenches(raws, stamps, topic) if fast else
-                             decode_wrenches_reference(raws, stamps, bag.typestore, topic))
+            try:
+                wrench[model] = (decode_wrenches(raws, stamps, topic) if fast else
+                                 decode_wrenches_reference(raws, stamps, bag.typestore, topic))
+            except BagError as err:
+                raise BagError(f'{bag.path}: {err}') from None
+            columns = wrench[model]
+            finite = (np.isfinite(columns.force).all(axis=1)
+                      & np.isfinite(columns.torque).all(axis=1))
+            if not finite.all():
+                # A physics node never publishes one (it ends the run instead): damage. The
+                # metrics use the other messages.
+                short = True
+                notes.append(f'{topic}: {int(np.count_nonzero(~finite))} wrench message(s) with '
+                             f'a NaN or an infinity (damaged bag?), left out; the results are '
+                             f'partial')
+                wrench[model] = WrenchColumns(
+                    columns.log_time[finite], columns.stamp[finite], columns.frame_ids,
+                    columns.frame_index[finite], columns.force[finite], columns.torque[finite])
         if not any(len(w) for w in wrench.values()):
             raise BagError(f'{bag.path}: the dock wrench topics '
                            f'({", ".join(sorted(by_model.values()))}) hold no messages')
@@ -144,7 +173,6 @@ def read_bag(path: Path | str, *, fast: bool = True) -> BagContent:
                     stamp, int(msg.level), str(msg.message),  # type: ignore[attr-defined]
                     {kv.key: kv.value for kv in msg.values}))  # type: ignore[attr-defined]
 
-        notes: list[str] = []
         markers: list[tuple[int, ScenarioMarker]] = []
         skipped = 0
         for topic in scenario_topics:
@@ -162,7 +190,7 @@ def read_bag(path: Path | str, *, fast: bool = True) -> BagContent:
             notes.append('the bag has no metadata.yaml (its recorder did not close it); read '
                          'from its storage files')
         return BagContent(bag.path, bag.storage, list(bag.files), bag.complete, topics, wrench,
-                          by_model, statuses, markers, notes)
+                          by_model, statuses, markers, notes, partial=short or not bag.complete)
 
 
 def _wrench_topics(topics: dict[str, BagTopic]) -> dict[str, str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ def settling_time(time: NDArray[np.float64], force_magnitude: NDArray[np.float64
     if force_magnitude.size == 0:
         return None
     peak = float(force_magnitude.max())
-    if peak <= 0.0:
+    if not 0.0 < peak < math.inf:  # NaN too: nothing to settle to
         return None
     outside = np.flatnonzero(force_magnitude > fraction * peak)
     last = int(outside[-1])

@@ -25,7 +25,9 @@ TOPIC_FIELDS = ('topic', 'type', 'messages')
 
 
 def file_stem(name: str) -> str:
-    return re.sub(r'[^A-Za-z0-9_.-]+', '_', name).strip('_') or 'scenario'
+    """A scenario name as a safe file-name part: no separators, and short (file names end at
+    255 bytes; the figure index keeps cut names apart)."""
+    return re.sub(r'[^A-Za-z0-9_.-]+', '_', name).strip('_')[:80].strip('_') or 'scenario'
 
 
 def figure_name(scenario: Scenario) -> str:
@@ -95,6 +97,7 @@ def summary_document(content: BagContent, rows: list[RunMetrics],
         'storage': content.storage,
         'files': [f.name for f in content.files],
         'complete': content.complete,
+        'partial': content.partial,
         'topics': [dict(zip(TOPIC_FIELDS, r)) for r in topic_rows(content)],
         'runs': [asdict(r) for r in rows],
         'comparisons': [asdict(c) for c in comparisons],
@@ -188,6 +191,9 @@ def write_report(out: Path, content: BagContent, scenarios: list[Scenario],
              'the docking axis), N; times are sim time from each run\'s start, s. Settling time '
              f'is when |F| stays within {SETTLE_FRACTION:.0%} of its peak; NRMSE is the rms '
              'difference from the two-body model normalised by the two-body peak |F|.', '']
+    if content.partial:
+        lines += ['**Partial result**: the bag holds less than its runs published, or could not '
+                  'be read whole; see the notes at the end.', '']
     paper = PAPER_PEAK_FORCE_N
     for scenario in scenarios:
         mine = [r for r in rows if r.scenario == scenario.name]

@@ -273,7 +273,11 @@ def load_params_file(path: Path, node_name: str) -> dict[str, object]:
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise ConfigError(f'{path}: not valid YAML{where}') from None
+        # The problem, on one line: a syntax error, or a tag such as !!python/object, which
+        # safe_load refuses to construct.
+        problem = ' '.join(str(getattr(err, 'problem', '') or '').split())
+        raise ConfigError(f'{path}: not valid YAML{where}' + (f': {problem}' if problem else '')
+                     ) from None
     if tree is None:
         return {}
     if not isinstance(tree, Mapping):
@@ -297,15 +301,21 @@ def load_sim_config(params_files: list[Path] | None = None,
     """Build a SimConfig from params files (default: config/platform.yaml) and overrides.
 
     Raises:
-        ConfigError: a file cannot be used.
-        ParameterValueError: a name or value is bad; the message names it and its range.
+        ConfigError: a file cannot be used, or names an unknown parameter or a bad value (the
+            message starts with the file, then names the parameter and its range).
+        ParameterValueError: an override is bad, or the values do not fit together.
     """
     files = params_files if params_files else [default_config_dir() / 'platform.yaml']
+    node_only = {s.name for s in specs.PHYSICS_NODE_PARAMS} - set(specs.CORE_SPECS)
     values: dict[str, object] = {}
     for path in files:
-        values.update(load_params_file(path, node_name))
-    node_only = {s.name for s in specs.PHYSICS_NODE_PARAMS} - set(specs.CORE_SPECS)
-    values = {k: v for k, v in values.items() if k not in node_only}
+        loaded = {k: v for k, v in load_params_file(path, node_name).items()
+                  if k not in node_only}
+        try:
+            specs.validate_all(loaded)
+        except ParameterValueError as err:
+            raise ConfigError(f'{path}: {err}') from None
+        values.update(loaded)
     values.update(overrides or {})
     return SimConfig.from_params(values)
 

@@ -36,7 +36,8 @@ from std_srvs.srv import Trigger
 
 from dock_interfaces_py import names
 from dock_interfaces_py.errors import ParameterValueError
-from dock_interfaces_py.params import CORE_SPECS, PHYSICS_NODE_PARAMS, ParamSpec
+from dock_interfaces_py.params import (CORE_SPECS, PHYSICS_NODE_PARAMS, ParamSpec,
+                                       unknown_parameter)
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
 from dock_sim.core.config import SimConfig
@@ -47,6 +48,8 @@ from dock_sim.core.simulation import Sample, Simulation
 
 RCLError = _rclpy.RCLError  # as rclpy.action.server spells it
 SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in PHYSICS_NODE_PARAMS}
+# Parameters every rclpy node declares itself.
+RCLPY_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 STATUS_PERIOD = 0.1         # s of wall time between running dock/status messages
 JOIN_TIMEOUT = 5.0          # s to wait for a stopped run's thread
 
@@ -169,9 +172,20 @@ class PhysicsNode(Node):
     """Adapter between the ROS graph and dock_sim.core.Simulation."""
 
     def __init__(self) -> None:
-        super().__init__(names.PHYSICS_NODE)
+        # Every override is declared, so that a misspelt name in a params file or `-p` is
+        # refused below instead of being ignored.
+        super().__init__(names.PHYSICS_NODE,
+                         automatically_declare_parameters_from_overrides=True)
         for spec in PHYSICS_NODE_PARAMS:
+            if self.has_parameter(spec.name):
+                # Declared bare from an override: checked against the spec (a reason that names
+                # the range), then declared again with its descriptor; the override still applies.
+                spec.validate(python_value(self.get_parameter(spec.name).value))
+                self.undeclare_parameter(spec.name)
             self.declare_parameter(spec.name, ros_default(spec), descriptor(spec))
+        for name in self.list_parameters([], 0).names:
+            if name not in SPECS and name not in RCLPY_PARAMETERS:
+                raise unknown_parameter(name, SPECS)
         self._values: dict[str, object] = {
             name: SPECS[name].validate(python_value(self.get_parameter(name).value))
             for name in SPECS}
@@ -212,16 +226,19 @@ class PhysicsNode(Node):
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         """Check each value against its spec first, then let rclpy set them.
 
-        rclpy applies the descriptors before the on-set callback, and its type-mismatch reason
-        does not name the parameter; the spec's one-line reason names it, the value and the
-        allowed range. Both parameter services come through here.
+        rclpy applies the descriptors before the on-set callback, and its reasons for a type
+        mismatch, an unset value or an undeclared name do not name the parameter; the spec's
+        one-line reason names it, the value and the allowed range (or the closest known name).
+        Both parameter services come through here.
         """
         for parameter in parameter_list:
             spec = SPECS.get(parameter.name)
-            if (spec is None or spec.read_only
-                    or parameter.type_ is Parameter.Type.NOT_SET):
-                continue  # rclpy's own answer (undeclared, read-only, undeclare) is clear
-            try:
+            if spec is None:
+                if not self.has_parameter(parameter.name):
+                    # rclpy's own reason does not name the parameter.
+                    return rejected(str(unknown_parameter(parameter.name, SPECS)))
+                continue  # one of rclpy's (use_sim_time)
+            try:  # read-only ones too: a valid value then gets rclpy's read-only answer
                 spec.validate(python_value(parameter.value))
             except ParameterValueError as err:
                 return rejected(str(err))
@@ -449,7 +466,11 @@ def _format(value: object) -> str:
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as err:  # --ros-args or a params file that rcl cannot parse
+        print(f'{names.PHYSICS_NODE}: error: {str(err).split(", at ")[0]}', file=sys.stderr)
+        return 2
     node: PhysicsNode | None = None
     code = 0
     try:

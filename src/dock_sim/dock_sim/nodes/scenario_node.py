@@ -5,9 +5,11 @@ on every physics node in one SetParametersAtomically call each, calls their ~/st
 each node's final dock/status of that run, and publishes an end marker with the outcome.
 Everything happens in one thread on the node's own executor, and every wait is bounded by
 service_timeout or scenario_timeout, so nothing can deadlock. A rejected parameter or a timeout
-fails that scenario (runs left going are reset) and the next one starts. Exit code 0 only if
-every node settled in every scenario, 1 if any scenario failed, 2 if the scenario list is
-unusable.
+fails that scenario (runs left going are reset) and the next one starts. A physics node that
+sends no dock/status and answers no parameter request for service_timeout during a run has
+stopped (killed, hung): the scenario fails naming it, and later scenarios fail at once instead
+of waiting on it again. Exit code 0 only if every node settled in every scenario, 1 if any
+scenario failed, 2 if the scenario list is unusable.
 """
 
 from __future__ import annotations
@@ -19,14 +21,16 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import SetParametersAtomically
+from rcl_interfaces.srv import GetParameters, SetParametersAtomically
 import rclpy
 from rclpy.client import Client
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -48,6 +52,10 @@ OUTCOME_OK = 'ok'
 # on the graph at least this long, so a recorder that is already running matches the latched
 # markers before they leave with it.
 DISCOVERY_GRACE = 3.5  # s
+# A running physics node sends dock/status about every 0.1 s; after this much silence it is
+# asked for its parameters, which its executor answers during a run too.
+PING_AFTER = 1.0  # s
+RCLError = _rclpy.RCLError  # as rclpy.action.server spells it
 
 
 class ScenarioError(Exception):
@@ -62,6 +70,8 @@ class NodeStatus:
     phase: str = ''
     sim_time: str = ''
     finals: dict[int, dict[str, str]] = field(default_factory=dict)
+    heard: float = 0.0               # monotonic time of its last status or answer
+    ping: Future | None = None       # a get_parameters request still unanswered
 
 
 def status_topic(node: str) -> str:
@@ -112,11 +122,15 @@ class ScenarioNode(Node):
         self._set_clients: dict[str, Client] = {}
         self._start_clients: dict[str, Client] = {}
         self._reset_clients: dict[str, Client] = {}
+        self._ping_clients: dict[str, Client] = {}
+        # Nodes that stopped answering, with the scenario where they did.
+        self._unresponsive: dict[str, str] = {}
         for node in self.physics_nodes:
             self._set_clients[node] = self.create_client(
                 SetParametersAtomically, f'{node}/set_parameters_atomically')
             self._start_clients[node] = self.create_client(Trigger, f'{node}/start')
             self._reset_clients[node] = self.create_client(Trigger, f'{node}/reset')
+            self._ping_clients[node] = self.create_client(GetParameters, f'{node}/get_parameters')
 
     # -- the scenario loop ---------------------------------------------------------------------
 
@@ -149,11 +163,15 @@ class ScenarioNode(Node):
             + ', '.join(f'{k}={v!r}' for k, v in parameters.items()))
         runs: dict[str, int] = {}
         try:
+            if self._unresponsive:
+                node, where = next(iter(self._unresponsive.items()))
+                raise ScenarioError(f'{node} stopped answering in scenario {where}; not tried '
+                                    f'again')
             for node in self.physics_nodes:
-                self._set_parameters(node, parameters)
+                self._set_parameters(node, parameters, scenario.name)
             for node in self.physics_nodes:
-                runs[node] = self._start(node)
-            finals = self._wait_for_finals(runs)
+                runs[node] = self._start(node, scenario.name)
+            finals = self._wait_for_finals(runs, scenario.name)
             failures = [f'{node} {values.get(names.STATUS_KEY_PHASE, "?")}: '
                         f'{values.get(names.STATUS_KEY_REASON, "")}'
                         for node, values in finals.items()
@@ -170,7 +188,7 @@ class ScenarioNode(Node):
                     f'{values.get(names.STATUS_KEY_PUBLISHED)} wrench messages')
         except ScenarioError as err:
             outcome = str(err)
-            self._reset_unfinished(runs)
+            self._reset_unfinished(runs, scenario.name)
         self._publish_marker(ScenarioMarker('end', scenario.name, index, dict(parameters),
                                             outcome=outcome))
         if outcome == OUTCOME_OK:
@@ -191,7 +209,7 @@ class ScenarioNode(Node):
 
     # -- service calls -------------------------------------------------------------------------
 
-    def _call(self, client: Client, request: Any) -> Any:
+    def _call(self, client: Client, request: Any, node: str, scenario: str) -> Any:
         if not client.wait_for_service(timeout_sec=self.service_timeout):
             if not self.context.ok():
                 raise ExternalShutdownException()  # SIGINT or SIGTERM while waiting
@@ -201,23 +219,25 @@ class ScenarioNode(Node):
         self._spinner.spin_until_future_complete(future, timeout_sec=self.service_timeout)
         if not future.done():
             client.remove_pending_request(future)
+            self._unresponsive.setdefault(node, scenario)
             raise ScenarioError(f'{client.srv_name} did not answer within '
                                 f'{self.service_timeout:g} s')
+        self._status[node].heard = time.monotonic()
         return future.result()
 
-    def _set_parameters(self, node: str, parameters: dict[str, Value]) -> None:
+    def _set_parameters(self, node: str, parameters: dict[str, Value], scenario: str) -> None:
         request = SetParametersAtomically.Request(parameters=[
             Parameter(name, value=list(v) if isinstance(v, tuple) else v).to_parameter_msg()
             for name, v in parameters.items()])
-        response = self._call(self._set_clients[node], request)
+        response = self._call(self._set_clients[node], request, node, scenario)
         result: SetParametersResult = response.result
         if not result.successful:
             raise ScenarioError(
                 f'{node} rejected ' + ', '.join(f'{k}={v!r}' for k, v in parameters.items())
                 + f': {result.reason}')
 
-    def _start(self, node: str) -> int:
-        response = self._call(self._start_clients[node], Trigger.Request())
+    def _start(self, node: str, scenario: str) -> int:
+        response = self._call(self._start_clients[node], Trigger.Request(), node, scenario)
         message: str = response.message
         if not response.success:
             raise ScenarioError(f'{node}/start refused: {message}')
@@ -226,13 +246,13 @@ class ScenarioNode(Node):
                                 f'{names.START_REPLY_PREFIX!r}<run>')
         return int(message[len(names.START_REPLY_PREFIX):])
 
-    def _reset_unfinished(self, runs: dict[str, int]) -> None:
+    def _reset_unfinished(self, runs: dict[str, int], scenario: str) -> None:
         """Stop runs still going after a failure, so the next scenario can set parameters."""
         for node, run in runs.items():
-            if run in self._status[node].finals:
+            if run in self._status[node].finals or node in self._unresponsive:
                 continue
             try:
-                self._call(self._reset_clients[node], Trigger.Request())
+                self._call(self._reset_clients[node], Trigger.Request(), node, scenario)
                 self.get_logger().warning(f'{node}: reset run {run}')
             except ScenarioError as err:
                 self.get_logger().error(f'{node}: could not reset run {run}: {err}')
@@ -243,6 +263,7 @@ class ScenarioNode(Node):
         status = self._status.get(msg.name)
         if status is None:
             return  # another physics node on the same topic
+        status.heard = time.monotonic()
         values = {kv.key: kv.value for kv in msg.values}
         try:
             run = int(values.get(names.STATUS_KEY_RUN, ''))
@@ -255,19 +276,47 @@ class ScenarioNode(Node):
         if names.STATUS_KEY_PUBLISHED in values:
             status.finals[run] = values
 
-    def _wait_for_finals(self, runs: dict[str, int]) -> dict[str, dict[str, str]]:
+    def _wait_for_finals(self, runs: dict[str, int],
+                         scenario: str) -> dict[str, dict[str, str]]:
         deadline = time.monotonic() + self.scenario_timeout
         while True:
             finals = {node: self._status[node].finals.get(run) for node, run in runs.items()}
             missing = [node for node, values in finals.items() if values is None]
             if not missing:
                 return {node: values for node, values in finals.items() if values is not None}
+            for node in missing:
+                self._check_alive(node, runs[node], scenario)
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 raise ScenarioError('timed out after {:g} s waiting for {}'.format(
                     self.scenario_timeout, ', '.join(self._describe(n, runs[n])
                                                      for n in missing)))
             self._spinner.spin_once(timeout_sec=min(0.1, remaining))
+
+    def _check_alive(self, node: str, run: int, scenario: str) -> None:
+        """Fail the scenario if a node has sent nothing and answered nothing for too long.
+
+        DDS takes its lease duration (20 s here) to notice a killed participant; a silent
+        status stream plus an unanswered request notices it within service_timeout.
+        """
+        status = self._status[node]
+        ping = status.ping
+        if ping is not None and ping.done():
+            status.ping = None
+            status.heard = time.monotonic()
+        silent = time.monotonic() - status.heard
+        if silent > self.service_timeout:
+            if status.ping is not None:
+                self._ping_clients[node].remove_pending_request(status.ping)
+                status.ping = None
+            self._unresponsive.setdefault(node, scenario)
+            last = (f'last status: {status.phase} at sim time {status.sim_time} s'
+                    if status.run == run else f'no dock/status of run {run}')
+            raise ScenarioError(
+                f'{node} stopped answering during run {run} ({last}): no dock/status and no '
+                f'answer on {node}/get_parameters for {self.service_timeout:g} s; did it die?')
+        if silent > PING_AFTER and status.ping is None:
+            status.ping = self._ping_clients[node].call_async(GetParameters.Request(names=[]))
 
     def _describe(self, node: str, run: int) -> str:
         status = self._status[node]
@@ -284,7 +333,11 @@ class ScenarioNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as err:  # --ros-args or a params file that rcl cannot parse
+        print(f'{names.SCENARIO_NODE}: error: {str(err).split(", at ")[0]}', file=sys.stderr)
+        return EXIT_CONFIG
     node: ScenarioNode | None = None
     code = EXIT_FAILED
     try:

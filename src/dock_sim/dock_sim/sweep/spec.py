@@ -170,7 +170,11 @@ def load_spec(path: Path) -> SweepSpec:
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise SpecError(f'{path}: not valid YAML{where}') from None
+        # The problem, on one line: a syntax error, or a tag such as !!python/object, which
+        # safe_load refuses to construct.
+        problem = ' '.join(str(getattr(err, 'problem', '') or '').split())
+        raise SpecError(f'{path}: not valid YAML{where}' + (f': {problem}' if problem else '')
+                     ) from None
     return parse_spec(tree, source=str(path), base_dir=path.parent, default_name=path.stem)
 
 

@@ -31,6 +31,8 @@ def run(args: argparse.Namespace) -> int:
               f'{row.peak_force_time_s:.3f} s, {row.wrench_messages} wrench messages')
     for c in result.comparisons:
         print(f'{c.scenario} {c.model} vs {c.reference}: NRMSE axial {c.nrmse_axial:.3%}')
+    if result.content.partial:
+        print('partial result: ' + '; '.join(result.content.notes))
     print(f'report: {out / "report.md"}')
     return 0
 

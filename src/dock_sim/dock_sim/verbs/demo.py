@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 import time
@@ -78,13 +79,14 @@ def run(args: argparse.Namespace) -> int:
             ok = False
         for node in physics:
             if node.returncode is not None:
-                print(f'dock-sim demo: error: {node.name} died (exit {node.returncode}) '
-                      f'before the scenarios ended', file=sys.stderr)
+                print(f'dock-sim demo: error: {node.name} died ({exit_text(node.returncode)}) '
+                      f'before the scenarios ended; its runs in the bag are partial',
+                      file=sys.stderr)
                 ok = False
         # Close the bag first, while the publishers still exist: nothing in flight is lost.
         recorder_code = graph.interrupt(recorder, timeout=30.0)
         if recorder_code != 0:
-            print(f'dock-sim demo: error: recorder_node exited with {recorder_code}',
+            print(f'dock-sim demo: error: recorder_node ended ({exit_text(recorder_code)})',
                   file=sys.stderr)
             ok = False
         graph.stop()
@@ -103,3 +105,13 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     print(f'dock-sim demo: report {report / "report.md"}', flush=True)
     return 0 if ok else EXIT_FAILED
+
+
+def exit_text(code: int) -> str:
+    """`exit 2`, or `killed by SIGKILL` for a process a signal ended."""
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            pass
+    return f'exit {code}'

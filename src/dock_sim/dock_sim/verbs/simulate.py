@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import difflib
 import io
 import json
 import os
@@ -53,11 +52,7 @@ def parse_overrides(items: list[str]) -> dict[str, specs.Value]:
         name = name.strip()
         if not sep:
             raise ParameterValueError(name, 'expected NAME=VALUE')
-        if name not in specs.CORE_SPECS:
-            close = difflib.get_close_matches(name, specs.CORE_SPECS, n=1)
-            hint = f'; did you mean {close[0]}?' if close else ''
-            raise ParameterValueError(name, f'unknown parameter{hint}')
-        values[name] = specs.CORE_SPECS[name].parse(text)
+        values[name] = specs.spec(name).parse(text)
     return values
 
 
