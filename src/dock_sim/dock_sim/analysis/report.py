@@ -6,14 +6,13 @@ import csv
 import io
 import json
 import math
-import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
 
 from dock_sim.analysis.content import BagContent, Scenario
+from dock_sim.fileio import write_atomic
 from dock_sim.analysis.metrics import (PAPER_PEAK_FORCE_N, REFERENCE_MODEL, SETTLE_FRACTION,
                                        Comparison, RunMetrics)
 
@@ -32,18 +31,6 @@ def file_stem(name: str) -> str:
 
 def figure_name(scenario: Scenario) -> str:
     return f'fig_{scenario.index:02d}_{file_stem(scenario.name)}.png'
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write a file whole or not at all: a temporary file in the same directory, renamed."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.')
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def _plain(value: object) -> object:

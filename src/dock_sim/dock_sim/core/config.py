@@ -8,11 +8,10 @@ from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 
-import yaml
-
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.errors import ConfigError
+from dock_sim.fileio import read_yaml
 
 
 class Model(Enum):
@@ -265,19 +264,9 @@ def load_params_file(path: Path, node_name: str) -> dict[str, object]:
         ConfigError: the file is missing, is not YAML, or is not in the params-file form.
     """
     try:
-        text = Path(path).read_text(encoding='utf-8')
-    except OSError as err:
-        raise ConfigError(f'{path}: cannot read params file ({err.strerror})') from None
-    try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        # The problem, on one line: a syntax error, or a tag such as !!python/object, which
-        # safe_load refuses to construct.
-        problem = ' '.join(str(getattr(err, 'problem', '') or '').split())
-        raise ConfigError(f'{path}: not valid YAML{where}' + (f': {problem}' if problem else '')
-                     ) from None
+        tree = read_yaml(path, 'params file')
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
     if tree is None:
         return {}
     if not isinstance(tree, Mapping):

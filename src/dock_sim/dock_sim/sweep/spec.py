@@ -15,12 +15,12 @@ from pathlib import Path
 from typing import TypeGuard
 
 import numpy as np
-import yaml
 
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import SimConfig, flatten, load_sim_config
 from dock_sim.core.errors import ConfigError
+from dock_sim.fileio import read_yaml
 from dock_sim.sweep.errors import SpecError
 
 FORMAT = 1                 # bump when the meaning of a spec or of the case expansion changes
@@ -162,19 +162,9 @@ def load_spec(path: Path) -> SweepSpec:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as err:
-        raise SpecError(f'{path}: cannot read sweep spec ({err.strerror})') from None
-    try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        # The problem, on one line: a syntax error, or a tag such as !!python/object, which
-        # safe_load refuses to construct.
-        problem = ' '.join(str(getattr(err, 'problem', '') or '').split())
-        raise SpecError(f'{path}: not valid YAML{where}' + (f': {problem}' if problem else '')
-                     ) from None
+        tree = read_yaml(path, 'sweep spec')
+    except ValueError as err:
+        raise SpecError(str(err)) from None
     return parse_spec(tree, source=str(path), base_dir=path.parent, default_name=path.stem)
 
 

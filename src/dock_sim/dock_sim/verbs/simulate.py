@@ -6,9 +6,7 @@ import argparse
 import csv
 import io
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,6 +14,7 @@ from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import SimConfig, load_sim_config
 from dock_sim.core.scenarios import load_scenarios
+from dock_sim.fileio import write_atomic
 
 if TYPE_CHECKING:
     from dock_sim.core.simulation import RunResult
@@ -111,22 +110,6 @@ def summary_line(name: str, result: RunResult) -> str:
             f'dissipated {result.dissipated_energy:8.2f} J (eq 6: '
             f'{result.expected_dissipated_energy:.2f} J); {result.steps} steps in '
             f'{result.wall_time:.2f} s')
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write a file whole or not at all: a temporary file in the same directory, renamed."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.')
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
-        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def write_series(path: Path, result: RunResult) -> None:
