@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from dock_sim.bench import registry, report
-from dock_sim.verbs.simulate import write_atomic
+from dock_sim.fileio import write_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
