@@ -639,12 +639,17 @@ def test_demo_names_a_killed_physics_node_and_keeps_the_partial_bag(tmp_path: Pa
     # The scenario node names the node that stopped, long before its scenario_timeout (120 s):
     # within service_timeout (10 s) of silence, where DDS would take its 20 s lease.
     node = '/two_body/physics_node'
-    # (last status: <phase> at sim time <t> s), or (no dock/status of run 1) if the kill came
-    # before the run's first step.
-    assert f'scenario table2_case1: {node} stopped answering during run 1 (' in scenario_log, \
-        scenario_log
-    assert (f'no dock/status and no answer on {node}/get_parameters for 10 s; did it die?'
-            in scenario_log)
+    # Either the kill came after ~/start had answered: the run goes silent ("stopped answering
+    # during run 1 (last status ...)" or "(no dock/status of run 1)"); or it came between the
+    # node logging "run 1 started" and its answer reaching the scenario node: the start call
+    # times out. Both lines name the node, within service_timeout.
+    during_run = (f'scenario table2_case1: {node} stopped answering during run 1 ('
+                  in scenario_log
+                  and f'no dock/status and no answer on {node}/get_parameters for 10 s; '
+                      f'did it die?' in scenario_log)
+    during_start = (f'scenario table2_case1: {node}/start did not answer within 10 s'
+                    in scenario_log)
+    assert during_run or during_start, scenario_log
     assert (f'scenario table2_case2: {node} stopped answering in scenario table2_case1; not '
             f'tried again') in scenario_log
     assert '2 of 2 scenarios failed: table2_case1, table2_case2' in scenario_log
