@@ -44,6 +44,15 @@ BURST = 50_000
 # history as deep as the burst makes DDS lossless, so the counts below test the recorder alone.
 WRITER_DEPTH = BURST
 STREAM_RATE = 10_000.0
+STATUS_PERIOD = 0.1
+STATUSES = 40  # 4 s of them, longer than the streams
+# The recorder is frozen (SIGSTOP) this long, STALLS times, while the streams run at full
+# speed: on this shared 2-core machine the scheduler stalls it for 0.1-0.4 s now and then.
+STALL_S = 0.3
+STALLS = 3
+# Bag time minus publish time of a status: a status sent during a stall waits for it to end.
+# One dropped on the way waits for its writer's next heartbeat, up to 3 s (2-6 s seen).
+STATUS_LAG_S = STALL_S + 0.5
 
 
 @pytest.fixture
@@ -146,6 +155,66 @@ def test_records_a_burst_losslessly(graph: Graph, tmp_path: Path, storage: str) 
     stamps = [t for t, _ in messages[WRENCH]]
     print(f'\n{storage}: published {BURST} at {sent["rate"]:.0f} msg/s, recorded all at '
           f'{(BURST - 1) / ((stamps[-1] - stamps[0]) / 1e9):.0f} msg/s, {len(files)} splits')
+
+
+def test_statuses_beside_full_speed_streams(graph: Graph, tmp_path: Path) -> None:
+    """The demo's load: two namespaces' low-rate latched dock/status beside their full-speed
+    KEEP_ALL wrench streams, while the recorder stalls. Every status is recorded, promptly: its
+    bag time is at most a stall after its publication.
+
+    The statuses once shared the recorder's one DDS participant with the streams. Its receive
+    queue, full of stream samples after a stall, dropped the statuses sent meanwhile; those,
+    and every later one behind them, reached the bag only after their writer's next heartbeat,
+    seconds later, or never if the recorder stopped first. The statuses come from processes of
+    their own here: physics_node's share its shared-memory segment with its streams, where
+    Fast DDS can also drop one, which no subscriber can prevent.
+    """
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(graph, bag, split_duration=0.5)
+    tool = [sys.executable, str(TOOLS / 'wrench_publisher.py')]
+    streams, statuses = [], []
+    for ns in names.MODEL_NAMESPACES:
+        name = ns.replace('/', '_')
+        streams.append(graph.start(f'stream{name}', [
+            *tool, '--namespace', ns, '--count', str(BURST)]))
+        statuses.append(graph.start(f'status{name}', [
+            *tool, '--namespace', ns, '--count', '0', '--status-period', str(STATUS_PERIOD),
+            '--statuses', str(STATUSES)]))
+    graph.wait_until('the publishers to start', lambda: all(
+        any('publishing' in ln for ln in p.json_lines()) for p in streams + statuses), 30)
+    stalls = 0
+    while stalls < STALLS and all(p.popen.poll() is None for p in streams):
+        time.sleep(STALL_S)
+        recorder.popen.send_signal(signal.SIGSTOP)
+        time.sleep(STALL_S)
+        recorder.popen.send_signal(signal.SIGCONT)
+        stalls += 1
+    for publisher in streams + statuses:
+        assert publisher.wait(120) == 0, publisher.logs()
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.wait(30) == 0, recorder.logs()
+    assert stalls >= 2, 'the streams ended before the recorder was stalled twice'
+
+    _, messages = read_bag(bag)
+    lines = []
+    for ns, stream, status_publisher in zip(names.MODEL_NAMESPACES, streams, statuses):
+        sent = report(stream)
+        assert sent['published'] == BURST and sent['acked'], sent
+        assert_numbered(messages[f'{ns}/{names.WRENCH_TOPIC}'], BURST)
+        status = f'{ns}/{names.STATUS_TOPIC}'
+        sent = report(status_publisher)
+        assert sent['statuses'] == STATUSES + 1 and sent['acked'], sent
+        recorded = messages[status]
+        assert [int(m.message) for _, m in recorded] == list(range(STATUSES + 1))
+        assert logged_count(recorder, status) == STATUSES + 1
+        lags = [(stamp - int(m.hardware_id)) / 1e9 for stamp, m in recorded]
+        worst = max(range(len(lags)), key=lags.__getitem__)
+        assert lags[worst] < STATUS_LAG_S, (
+            f'{status} {worst} recorded {lags[worst]:.3f} s after its publication; '
+            f'lags {[round(lag, 3) for lag in lags]}')
+        lines.append(f'{ns}: stream at {report(stream)["rate"]:.0f} msg/s, worst status lag '
+                     f'{lags[worst]:.3f} s')
+    print(f'\n{stalls} stalls of {STALL_S:g} s; ' + '; '.join(lines))
 
 
 def test_sigterm_mid_stream_closes_the_bag(graph: Graph, tmp_path: Path) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
+from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
@@ -58,8 +59,27 @@ IDLE_WAIT_NS = 20_000_000
 DISCOVERY_PERIOD_S = 0.25
 # Parameter and type-description services are answered this often.
 SERVICE_PERIOD_S = 0.1
-# After a stop signal, what DDS received before it is still taken, unless that takes longer.
+# After a stop signal, what was published before it is still taken, unless that takes longer.
 DRAIN_TIMEOUT_S = 30.0
+# A reliable writer resends a sample lost on the way when the reader, prompted by one of the
+# writer's heartbeats, reports it missing. A writer that has gone quiet sends a heartbeat only
+# every 3 s (Fast DDS's default period), so a message published just before the stop signal
+# may arrive up to that long after it. The drain waits this long for such messages from
+# topics whose publishers still exist but have said nothing since the signal.
+REPAIR_WINDOW_S = 3.5
+# Latched topics (the contract's dock/status and dock/scenario) are read through a DDS
+# participant of their own, by a hidden node named after this one plus this suffix. Fast DDS
+# hands all of a participant's incoming data to one shared-memory port of 512 messages (or one
+# UDP socket): when a recorder short of CPU falls behind the full-speed streams, the port fills
+# and whatever arrives meanwhile is dropped, a status too. A reliable writer resends a lost
+# sample once one of its heartbeats prompts the reader to ask for it: a stream's writer sends
+# them along with its data, a 10 Hz status writer only every 3 s (Fast DDS's default period),
+# and a reader hands over nothing that follows a missing sample. So one dropped status held
+# back every later one of its writer for up to 3 s, and for good if the recorder stopped
+# first. The events' own port never fills. (A publisher's shared-memory segment, shared by its
+# streams and its status, can still drop a status when it runs short; only a shorter
+# heartbeat period on the writers' side bounds that wait.)
+EVENTS_NODE_SUFFIX = '_events'
 
 
 class _TakenByRecorder(CallbackGroup):
@@ -89,7 +109,9 @@ class _Recorded:
     subscription: Any
     msg_type: type
     index: int
+    reliable: bool
     taken: int = 0
+    last_ns: int = 0  # bag time of the last message taken
 
 
 class StopFlag:
@@ -101,7 +123,8 @@ class StopFlag:
 
     def __init__(self) -> None:
         self.signal: int | None = None
-        self.at_ns = 0  # system time of the signal, the clock DDS stamps receptions with
+        self.at_ns = 0  # system time of the signal, the clock DDS stamps samples with
+        self.count = 0  # a second signal cuts the drain short
 
     def __bool__(self) -> bool:
         return self.signal is not None
@@ -111,6 +134,7 @@ class StopFlag:
         signal.signal(signal.SIGTERM, self._handle)
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        self.count += 1
         if self.signal is None:
             self.signal, self.at_ns = signum, time.time_ns()
 
@@ -119,8 +143,12 @@ class RecorderNode(Node):
     """Subscribes to the dock topics as their publishers appear and writes them to a bag.
 
     Messages are taken straight from the subscription handles by `record`, stamped with their
-    receive time and written as raw CDR by a writer thread, in splits of `split_duration`.
-    SIGINT or SIGTERM ends `record`; `finish` then closes the bag. After SIGKILL the bag
+    receive time (rmw's) and written as raw CDR by a writer thread, in splits of
+    `split_duration`.
+    Latched topics are subscribed through a second, hidden node on a DDS participant of its own
+    (see EVENTS_NODE_SUFFIX), so the streams' traffic cannot delay or drop them.
+    SIGINT or SIGTERM ends `record` once every message published before it is in (see
+    `_drain`); `finish` then closes the bag. After SIGKILL the bag
     directory holds every split closed so far, listed in metadata.yaml; lost are the open
     split (under split_duration of messages, left unreadable in `.recording/`) and whatever
     the writer thread had queued but not written.
@@ -143,12 +171,13 @@ class RecorderNode(Node):
         self._seen: set[str] = set()
         self._service_executor = SingleThreadedExecutor(context=self.context)
         self._service_executor.add_node(self)
+        self._events_context, self._events_node = self._events_participant()
         topics = ', '.join(sorted(self._wanted)) or 'every dock topic'
         self.get_logger().info(f'recording {topics} to {output} ({values["storage"]}, '
                                f'{values["split_duration"]:g} s splits)')
 
     def record(self, stop: StopFlag) -> None:
-        """Take messages until `stop` is set, then every message DDS received before that.
+        """Take messages until `stop` is set, then every message published before that.
 
         Raises:
             BagError: the writer thread failed.
@@ -173,7 +202,7 @@ class RecorderNode(Node):
                 else:
                     self._wait_for_messages(IDLE_WAIT_NS)
         if self.context.ok():
-            self._drain(stop.at_ns or time.time_ns(), time.monotonic() + DRAIN_TIMEOUT_S)
+            self._drain(stop.at_ns or time.time_ns(), stop)
 
     def finish(self) -> dict[str, int]:
         """Close the bag and log what it holds.
@@ -200,7 +229,28 @@ class RecorderNode(Node):
 
     def destroy_node(self) -> None:
         self._service_executor.shutdown(timeout_sec=1.0)
+        self._events_node.destroy_node()
+        self._events_context.try_shutdown()
         super().destroy_node()
+
+    def _events_participant(self) -> tuple[Context, Node]:
+        """A context, so a DDS participant, of its own with a node for the latched topics.
+
+        Hidden (its name starts with an underscore) and bare: no parameters, services or
+        rosout; it is never spun, only its subscriptions are taken from. The process's
+        --ros-args stay with the main node; the domain is the main node's.
+        """
+        context = Context()
+        context.init([], initialize_logging=False, domain_id=self.context.get_domain_id())
+        try:
+            node = Node(f'_{self.get_name()}{EVENTS_NODE_SUFFIX}', namespace=self.get_namespace(),
+                        context=context, use_global_arguments=False, enable_rosout=False,
+                        start_parameter_services=False, parameter_overrides=[
+                            Parameter('start_type_description_service', value=False)])
+        except BaseException:
+            context.try_shutdown()
+            raise
+        return context, node
 
     def _declare_parameters(self) -> dict[str, Value]:
         values: dict[str, Value] = {}
@@ -258,11 +308,13 @@ class RecorderNode(Node):
         offered = tuple(bag_qos(p.qos_profile) for p in publishers)
         spec = TOPIC_QOS[contract] if contract is not None else _adapted_qos(publishers)
         spec = replace(spec, history=History.KEEP_LAST, depth=max(spec.depth, READER_DEPTH))
-        subscription = self.create_subscription(
+        node = self._events_node if spec.durability is Durability.TRANSIENT_LOCAL else self
+        subscription = node.create_subscription(
             msg_class, topic, _never_called, qos_profile(spec), raw=True,
             callback_group=self._taken_group)
         index = self._bag.add_topic(TopicSpec(topic, msgtype, offered))
-        self._recorded.append(_Recorded(topic, subscription, msg_class, index))
+        self._recorded.append(_Recorded(topic, subscription, msg_class, index,
+                                        reliable=spec.reliability is Reliability.RELIABLE))
         log.info(f'recording {topic} ({msgtype}, {len(publishers)} publisher(s))')
 
     def _take_all(self) -> int:
@@ -272,23 +324,39 @@ class RecorderNode(Node):
         for rec in self._recorded:
             handle = rec.subscription.handle
             take = handle.take_message
-            msg_type, index, before = rec.msg_type, rec.index, len(batch)
+            msg_type, index, before, last = rec.msg_type, rec.index, len(batch), rec.last_ns
             with handle:
                 for _ in range(TAKE_BATCH):
                     taken = take(msg_type, True)
                     if taken is None:
                         break
-                    # Bag time is the recorder's receive time, as rosbag2 records it.
-                    append((index, now(), taken[0]))
+                    # Bag time is the receive time rmw stamps, as rosbag2 records it (its
+                    # recv_timestamp), not the time this loop got to the message, which a
+                    # stalled process delays; kept in order per topic.
+                    last = max(last, taken[1]['received_timestamp'] or now())
+                    append((index, last, taken[0]))
             rec.taken += len(batch) - before
+            rec.last_ns = last
         if batch:
             self._bag.put(batch)
         return len(batch)
 
-    def _drain(self, until_ns: int, deadline: float) -> None:
-        """Take from each subscription until its queue is empty or a message arrived later."""
+    def _drain(self, stop_ns: int, stop: StopFlag) -> None:
+        """Take every message published before `stop_ns`, however late DDS delivers it.
+
+        A topic is complete once it delivers a message published after the stop, as a reliable
+        reader receives each writer's messages in order (only one publisher: readers do not
+        tell which writer sent a message), or once its queue is empty if it is best effort or
+        has no publisher left. Other topics are taken from until REPAIR_WINDOW_S after the
+        stop. Messages published after the stop are not recorded. DRAIN_TIMEOUT_S or a second
+        signal ends the drain early.
+        """
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        window_end_ns = stop_ns + int(REPAIR_WINDOW_S * 1e9)
         pending = list(self._recorded)
-        while pending and time.monotonic() < deadline:
+        single = {rec.topic for rec in pending if self.count_publishers(rec.topic) == 1}
+        late: dict[str, int] = {}
+        while pending and time.monotonic() < deadline and stop.count < 2:
             batch: Batch = []
             for rec in list(pending):
                 handle = rec.subscription.handle
@@ -297,23 +365,41 @@ class RecorderNode(Node):
                     for _ in range(TAKE_BATCH):
                         taken = handle.take_message(rec.msg_type, True)
                         if taken is None:
-                            pending.remove(rec)
+                            if not rec.reliable or not self.count_publishers(rec.topic):
+                                pending.remove(rec)  # nothing lost on the way can come
                             break
-                        batch.append((rec.index, time.time_ns(), taken[0]))
-                        # rmw's reception time, on the system clock.
-                        if taken[1]['received_timestamp'] > until_ns:
-                            pending.remove(rec)
-                            break
+                        info = taken[1]  # rmw's timestamps, on the system clock
+                        if info['source_timestamp'] > stop_ns:
+                            if rec.topic in single:
+                                pending.remove(rec)
+                                break
+                            continue
+                        stamp = info['received_timestamp'] or time.time_ns()
+                        rec.last_ns = max(rec.last_ns, stamp)
+                        batch.append((rec.index, rec.last_ns, taken[0]))
+                        if info['received_timestamp'] > stop_ns:
+                            late[rec.topic] = late.get(rec.topic, 0) + 1
                 rec.taken += len(batch) - before
             if batch:
                 self._bag.put(batch)
+            elif time.time_ns() >= window_end_ns:
+                break
+            else:
+                self._wait_for_messages(IDLE_WAIT_NS, pending)
+        if late:
+            self.get_logger().info(
+                f'{sum(late.values())} message(s) published before the stop signal arrived '
+                f'after it: ' + ', '.join(f'{topic} {n}' for topic, n in sorted(late.items())))
 
-    def _wait_for_messages(self, timeout_ns: int) -> None:
-        if not self._recorded:
+    def _wait_for_messages(self, timeout_ns: int, recorded: list[_Recorded] | None = None) -> None:
+        """Block until a message arrives on one of `recorded` (default all), or the timeout."""
+        recorded = self._recorded if recorded is None else recorded
+        if not recorded:
             time.sleep(timeout_ns / 1e9)
             return
         with ExitStack() as stack:
-            handles = [rec.subscription.handle for rec in self._recorded]
+            # One wait set serves the subscriptions of both participants.
+            handles = [rec.subscription.handle for rec in recorded]
             for handle in handles:
                 stack.enter_context(handle)
             stack.enter_context(self.context.handle)
