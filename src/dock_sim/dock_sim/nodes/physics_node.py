@@ -52,6 +52,7 @@ SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in PHYSICS_NODE_PARAMS}
 RCLPY_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 STATUS_PERIOD = 0.1         # s of wall time between running dock/status messages
 JOIN_TIMEOUT = 5.0          # s to wait for a stopped run's thread
+STALL_TIMEOUT = 30.0        # s a reliable subscriber may take nothing before the run fails
 
 
 @dataclass(frozen=True)
@@ -357,10 +358,20 @@ class PhysicsNode(Node):
                 if index % period == 0:
                     if not messages.fill(sample):
                         raise DivergenceError(sample.time, 'non-finite value in the sample')
-                    publish_wrench(messages.wrench)
-                    publish_state(messages.state)
+                    # A try costs nothing until it raises; see _publish_when_taken.
+                    try:
+                        publish_wrench(messages.wrench)
+                    except RCLError:
+                        self._publish_when_taken(publish_wrench, messages.wrench, run)
+                    try:
+                        publish_state(messages.state)
+                    except RCLError:
+                        self._publish_when_taken(publish_state, messages.state, run)
                     if publish_clock is not None:
-                        publish_clock(messages.clock)
+                        try:
+                            publish_clock(messages.clock)
+                        except RCLError:
+                            self._publish_when_taken(publish_clock, messages.clock, run)
                     run.published += 1
                 now = time.monotonic()
                 if now >= next_status:
@@ -374,6 +385,36 @@ class PhysicsNode(Node):
             # SIGINT or SIGTERM shut the context down mid-run: nothing left to publish to.
         finally:
             self._end_run(run)
+
+    def _publish_when_taken(self, publish: Any, message: Any, run: Run) -> None:
+        """Retry a publish that a reliable KEEP_ALL reader refused, until it is taken.
+
+        This is the flow control of the sample streams: when a reliable subscriber is a full
+        history behind, Fast DDS blocks the write for its max_blocking_time and then fails it
+        (RMW_RET_TIMEOUT). The message was not sent, so the run waits and sends it again
+        rather than lose it. A reset or shutdown ends the wait; a reader that takes nothing
+        for STALL_TIMEOUT seconds fails the run.
+
+        Raises:
+            PhysicsError: the subscriber stalled.
+            RCLError: the context shut down (SIGINT, SIGTERM) while waiting.
+        """
+        deadline = time.monotonic() + STALL_TIMEOUT
+        while True:
+            if run.stop.is_set() or not self.context.ok():
+                return
+            try:
+                publish(message)
+                return
+            except RCLError:
+                if not self.context.ok():
+                    raise
+                if time.monotonic() > deadline:
+                    raise PhysicsError(
+                        f'a reliable subscriber took no message for {STALL_TIMEOUT:g} s at sim '
+                        f'time {run.sim_time:.3f} s; the run stopped rather than drop data'
+                    ) from None
+                run.stop.wait(0.001)
 
     def _await_subscribers(self, run: Run) -> str:
         """Wait until every sample stream has min_subscribers matched readers.
