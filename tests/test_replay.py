@@ -121,8 +121,9 @@ def test_replay_republishes_every_message(bag: Path, tmp_path: Path,
     found = re.search(r'replayed (\d+) messages on (\d+) topics in ([0-9.]+) s', log)
     assert found, log
     assert int(found[1]) == total and int(found[2]) == len(expected)
-    # Recorded timing, scaled by the rate: the last message is due at span / rate.
-    assert span / RATE * 0.95 <= float(found[3]) <= span / RATE + 2.0
+    # Recorded timing, scaled by the rate: the last message is due at span / rate; never
+    # sooner, and later only by what a loaded 2-core machine adds (seen: 2.8 s).
+    assert span / RATE * 0.95 <= float(found[3]) <= span / RATE + 6.0
 
 
 @pytest.mark.parametrize('offered,want', [
