@@ -50,6 +50,55 @@ def test_smoke_core_row_writes_finite_positive_numbers(tmp_path: Path) -> None:
     assert lines[0].startswith('| row | case |') and len(lines) == 2 + 4
 
 
+# What each row measures, in what unit, against which targets (at least / at most).
+ROW_SPECS = {
+    'core': ('steps/s', {'real_time_factor': 20.0, 'ratio': 0.25}, {}),
+    'sweep': ('cases/s', {'speedup': 1.5}, {}),
+    'physics_node': ('steps/s', {'ratio': 0.85}, {}),
+    'recorder': ('msg/s', {'msg_per_s': 50_000.0, 'ratio': 0.8, 'recorded_fraction': 1.0}, {}),
+    'analysis': ('msg/s', {'msg_per_s': 1e6, 'speedup': 10.0}, {}),
+    'demo': ('s', {}, {'wall_s': 30.0}),
+}
+
+
+def test_smoke_every_row_gives_finite_positive_numbers(tmp_path: Path) -> None:
+    """`dock-sim bench --smoke`, as CI runs it: every row, each case's numbers usable."""
+    out = tmp_path / 'results.json'
+    done = dock_sim('bench', '--smoke', '--out', str(out))
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(out.read_text())
+    assert [row['row'] for row in doc['rows']] == list(ROWS) == list(ROW_SPECS)
+    cases = 0
+    for row in doc['rows']:
+        unit, target, target_max = ROW_SPECS[row['row']]
+        assert (row['unit'], row['target'], row['target_max']) == (unit, target, target_max)
+        assert row['status'] == SMOKE and row['cases'], row['row']
+        for case in row['cases']:
+            where = (row['row'], case['case'])
+            assert case['status'] == SMOKE, where
+            for key in ('measured', 'ceiling', 'ratio', 'median_measured', 'median_ceiling'):
+                assert positive(case[key]), (*where, key, case[key])
+            for name, value in case['metrics'].items():
+                assert positive(value), (*where, name, value)
+            assert set(target) | set(target_max) <= set(case['metrics']), where
+            cases += 1
+    recorder = doc['rows'][list(ROWS).index('recorder')]
+    assert recorder['cases'][0]['metrics']['recorded_fraction'] == 1.0  # lossless, even here
+    assert recorder['settings']['lossy_runs'] == 0
+    lines = done.stdout.strip().splitlines()
+    assert lines[0].startswith('| row | case |') and len(lines) >= 2 + cases
+    assert sum(line.startswith('| ') for line in lines[2:]) == cases
+    assert '| demo | ' in done.stdout and 'wall_s <= 30' in done.stdout
+
+
+def test_upper_bound_targets() -> None:
+    assert status_of({'wall_s': 20.0}, {}, target_max={'wall_s': 30.0}) == PASS
+    assert status_of({'wall_s': 30.0}, {}, target_max={'wall_s': 30.0}) == PASS
+    assert status_of({'wall_s': 31.0}, {}, target_max={'wall_s': 30.0}) == MISS
+    with pytest.raises(BenchError, match='expected a finite positive number'):
+        status_of({'wall_s': float('inf')}, {}, target_max={'wall_s': 30.0}, smoke=True)
+
+
 def test_unknown_row_is_one_line_exit_2_and_writes_nothing(tmp_path: Path) -> None:
     out = tmp_path / 'results.json'
     done = dock_sim('bench', '--smoke', '--rows', 'core,warp', '--out', str(out))

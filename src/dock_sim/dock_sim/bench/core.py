@@ -95,15 +95,25 @@ def core_rate(name: str, config: SimConfig) -> float:
     Raises:
         BenchError: the run diverged, so its rate would mean nothing.
     """
+    return core_run(name, config)[0]
+
+
+def core_run(name: str, config: SimConfig, row: str = ROW) -> tuple[float, float]:
+    """Steps per second of Simulation.step() over one whole run, and the run's peak force
+    (N), which identifies the run: the same config gives the same peak.
+
+    Raises:
+        BenchError: the run diverged, so its rate would mean nothing.
+    """
     with Simulation(config) as sim:
         start = time.perf_counter()
         try:
             while not sim.done:
                 sim.step()
         except DivergenceError as err:
-            raise BenchError(f'bench row {ROW!r}, case {name}: {err}') from err
+            raise BenchError(f'bench row {row!r}, case {name}: {err}') from err
         elapsed = time.perf_counter() - start
-        return sim.step_index / elapsed
+        return sim.step_index / elapsed, sim.peak_force
 
 
 def bare_rate(config: SimConfig, *, read_state: bool = False) -> float:

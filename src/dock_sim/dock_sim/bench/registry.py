@@ -19,6 +19,14 @@ SMOKE = 'SMOKE'  # a --smoke run: the numbers came out, their size means nothing
 ROWS: dict[str, tuple[str, str]] = {
     'core': ('core', 'Simulation.step() per model against a bare pybullet loop'),
     'sweep': ('sweep', 'dock-sim sweep cases/s on 2 local workers against twice 1 worker'),
+    'physics_node': ('physics_node', 'physics_node steps/s, publishing every step to a fast '
+                                     'subscriber, against the core alone'),
+    'recorder': ('recorder', 'lossless WrenchStamped msg/s through recorder_node against a bare '
+                             'take loop and rosbags Writer.write'),
+    'analysis': ('analysis', 'WrenchStamped decoded per second from a 1e6-message bag, fast '
+                             'path against the rosbags deserializer'),
+    'demo': ('demo', 'wall time of the full TABLE II dock-sim demo against the core alone on '
+                     'the same runs'),
 }
 
 
@@ -52,6 +60,7 @@ class RowResult(TypedDict):
     ceiling: float
     ratio: float
     target: dict[str, float]   # metric -> the least value that passes
+    target_max: dict[str, float]  # metric -> the largest value that passes (demo: wall_s)
     status: str                # PASS only if every case passes
     worst_case: str
     cases: list[CaseResult]
@@ -63,23 +72,28 @@ class Row(Protocol):
 
 
 def status_of(metrics: Mapping[str, float], target: Mapping[str, float], *,
-              smoke: bool = False) -> str:
-    """PASS when every targeted metric reaches its target, else MISS (SMOKE for smoke runs).
+              smoke: bool = False, target_max: Mapping[str, float] | None = None) -> str:
+    """PASS when every targeted metric reaches its target (at least `target`, at most
+    `target_max`), else MISS (SMOKE for smoke runs).
 
     Raises:
         BenchError: a targeted metric is missing, not finite or not positive.
     """
-    for name in target:
+    most = target_max or {}
+    for name in (*target, *most):
         value = metrics.get(name)
         if value is None or not math.isfinite(value) or value <= 0.0:
             raise BenchError(f'metric {name!r} is {value!r}; expected a finite positive number')
     if smoke:
         return SMOKE
-    return PASS if all(metrics[name] >= least for name, least in target.items()) else MISS
+    met = (all(metrics[name] >= least for name, least in target.items())
+           and all(metrics[name] <= largest for name, largest in most.items()))
+    return PASS if met else MISS
 
 
 def summarise(row: str, unit: str, target: Mapping[str, float], cases: list[CaseResult],
-              settings: Mapping[str, object], *, smoke: bool) -> RowResult:
+              settings: Mapping[str, object], *, smoke: bool,
+              target_max: Mapping[str, float] | None = None) -> RowResult:
     """A row's result from its cases: the worst case (lowest ratio) goes up front."""
     if not cases:
         raise BenchError(f'bench row {row!r} measured no case')
@@ -90,8 +104,8 @@ def summarise(row: str, unit: str, target: Mapping[str, float], cases: list[Case
         status = PASS if all(case['status'] == PASS for case in cases) else MISS
     return RowResult(row=row, description=ROWS[row][1], unit=unit, measured=worst['measured'],
                      ceiling=worst['ceiling'], ratio=worst['ratio'], target=dict(target),
-                     status=status, worst_case=worst['case'], cases=cases,
-                     settings=dict(settings))
+                     target_max=dict(target_max or {}), status=status,
+                     worst_case=worst['case'], cases=cases, settings=dict(settings))
 
 
 def parse_rows(text: str) -> list[str]:

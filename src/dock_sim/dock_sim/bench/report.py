@@ -61,12 +61,19 @@ def table(rows: Sequence[RowResult]) -> str:
     lines = ['| row | case | measured | ceiling | ratio | real-time factor | target | status |',
              '| --- | --- | ---: | ---: | ---: | ---: | --- | --- |']
     for row in rows:
-        target = ', '.join(f'{name} >= {least:g}' for name, least in row['target'].items())
+        target = ', '.join(
+            [f'{name} >= {least:g}' for name, least in row['target'].items()]
+            + [f'{name} <= {most:g}' for name, most in row.get('target_max', {}).items()])
         for case in row['cases']:
             rtf = case['metrics'].get('real_time_factor')
             rtf_text = '' if rtf is None else f'{rtf:.1f}'
             lines.append(
-                f"| {row['row']} | {case['case']} | {case['measured']:,.0f} {row['unit']} | "
-                f"{case['ceiling']:,.0f} {row['unit']} | {case['ratio']:.3f} | {rtf_text} | "
+                f"| {row['row']} | {case['case']} | {number(case['measured'])} {row['unit']} | "
+                f"{number(case['ceiling'])} {row['unit']} | {case['ratio']:.3f} | {rtf_text} | "
                 f"{target} | {case['status']} |")
     return '\n'.join(lines)
+
+
+def number(value: float) -> str:
+    """Whole numbers with thousands separators from 1,000 up; three digits below (21.4 s)."""
+    return f'{value:,.0f}' if abs(value) >= 1000.0 else f'{value:.3g}'

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import time
 from pathlib import Path
 
 from dock_sim.bench import registry, report
@@ -33,7 +35,15 @@ def run(args: argparse.Namespace) -> int:
     names = registry.parse_rows(args.rows)
     options = registry.BenchOptions(smoke=args.smoke, repeats=args.repeats)
     started = report.machine()
-    rows = registry.run_rows(names, options)
+    rows = []
+    for name in names:
+        # Progress on stderr: a full run takes minutes, and the table comes at the end.
+        print(f'dock-sim bench: {name} ...', file=sys.stderr, flush=True)
+        start = time.monotonic()
+        [row] = registry.run_rows([name], options)
+        rows.append(row)
+        print(f'dock-sim bench: {name} {row["status"]} ({time.monotonic() - start:.0f} s)',
+              file=sys.stderr, flush=True)
     print(report.table(rows), flush=True)
     doc = report.document(rows, smoke=args.smoke, started=started)
     write_atomic(args.out, json.dumps(doc, indent=2) + '\n')

@@ -1,0 +1,234 @@
+"""What the ROS rows share: a domain of their own, their processes, and an rclpy client.
+
+A row's graph runs on a ROS_DOMAIN_ID that `pick_domain_id` derives from the pid and the row's
+salt, moved on past any domain another participant on this host already uses, and locked the
+way tests/graph.py locks its domains (a lock file per domain in the temp directory), so that
+the bench and graph tests running beside it never share a domain. Discovery stays on localhost.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+from dock_sim.bench.errors import BenchError
+from dock_sim.launch import DOMAIN_ID_RANGE, Graph, NodeProcess, graph_environment, pick_domain_id
+
+LOCK_DIR = Path(tempfile.gettempdir()) / 'dock_sim_ros_domains'  # shared with tests/graph.py
+# RTPS gives domain d the UDP ports 7400 + 250 d + [0, 250).
+_PORT_BASE, _PORTS_PER_DOMAIN = 7400, 250
+
+
+def domains_in_use() -> set[int]:
+    """Domains with a DDS participant on this host, from the UDP ports bound."""
+    used = set()
+    for table in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            port = int(row.split()[1].rsplit(':', 1)[1], 16)
+            if port >= _PORT_BASE:
+                used.add((port - _PORT_BASE) // _PORTS_PER_DOMAIN)
+    return used
+
+
+@contextmanager
+def reserved_domain(salt: int) -> Iterator[int]:
+    """A free ROS_DOMAIN_ID, locked for the duration of the block.
+
+    Raises:
+        BenchError: every domain is busy.
+    """
+    LOCK_DIR.mkdir(exist_ok=True)
+    busy = domains_in_use()
+    first = pick_domain_id(salt)
+    span = len(DOMAIN_ID_RANGE)
+    lock: IO[str] | None = None
+    domain = 0
+    for k in range(span):
+        domain = DOMAIN_ID_RANGE.start + (first - DOMAIN_ID_RANGE.start + k) % span
+        if domain in busy:
+            continue
+        handle = open(LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        lock = handle
+        break
+    if lock is None:
+        raise BenchError(f'no free ROS_DOMAIN_ID in {DOMAIN_ID_RANGE.start}..'
+                         f'{DOMAIN_ID_RANGE.stop - 1}')
+    try:
+        yield domain
+    finally:
+        lock.close()
+
+
+@contextmanager
+def ros_environment(domain: int) -> Iterator[None]:
+    """This process's environment set to the graph's (domain, localhost discovery) for an
+    in-process rclpy client, restored afterwards."""
+    wanted = graph_environment(domain)
+    saved = dict(os.environ)
+    os.environ.clear()
+    os.environ.update(wanted)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+def bench_command(module: str, args: Sequence[str] = ()) -> list[str]:
+    """`python -m dock_sim.bench.<module> ARGS` in this interpreter."""
+    return [sys.executable, '-m', f'dock_sim.bench.{module}', *args]
+
+
+def json_lines(node: NodeProcess) -> list[dict[str, Any]]:
+    """The JSON objects a process printed, one a line, in order."""
+    found = []
+    for line in list(node.lines):
+        if line.startswith('{'):
+            try:
+                found.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return found
+
+
+def wait_json(node: NodeProcess, key: str, timeout: float, count: int = 1) -> dict[str, Any]:
+    """The `count`-th JSON line of a process that has `key`, waiting up to `timeout` s.
+
+    Raises:
+        BenchError: it did not come (the message has the process's last lines).
+    """
+    deadline = time.monotonic() + timeout
+    exited_at: float | None = None
+    while True:
+        found = [doc for doc in json_lines(node) if key in doc]
+        if len(found) >= count:
+            return found[count - 1]
+        now = time.monotonic()
+        if exited_at is None and node.returncode is not None:
+            exited_at = now
+        # An exited process's last lines may still be on their way through the relay thread.
+        if now > deadline or (exited_at is not None and now - exited_at > 1.0):
+            raise BenchError(f'{node.name}: no {key!r} line within {timeout:g} s '
+                             f'(exit {node.returncode}); last output:\n' + tail(node))
+        time.sleep(0.01)
+
+
+def tail(node: NodeProcess, lines: int = 15) -> str:
+    return '\n'.join(node.lines[-lines:])
+
+
+def wait_exit(graph: Graph, node: NodeProcess, timeout: float) -> int:
+    """A process's exit code, or BenchError if it runs past `timeout` s."""
+    code = graph.wait(node, timeout)
+    if code is None:
+        raise BenchError(f'{node.name}: still running after {timeout:g} s; last output:\n'
+                         + tail(node))
+    return code
+
+
+class Client:
+    """An rclpy node in this process on the graph's domain: calls services, keeps statuses.
+
+    Use inside `ros_environment(domain)`.
+    """
+
+    def __init__(self, domain: int, name: str) -> None:
+        import rclpy  # noqa: F401  (loads the ROS client library only for ROS rows)
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.context = Context()
+        self.context.init([], domain_id=domain)
+        self.node = Node(name, context=self.context, start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.statuses: list[tuple[float, dict[str, str]]] = []
+
+    def watch_status(self, topic: str) -> None:
+        """Keep every DiagnosticStatus of `topic` as (monotonic receive time, values)."""
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        from dock_interfaces_py import names
+        from dock_interfaces_py.qos import TOPIC_QOS
+        from dock_interfaces_py.ros import qos_profile
+
+        def keep(msg: DiagnosticStatus) -> None:
+            values = {kv.key: kv.value for kv in msg.values}
+            values['_message'] = msg.message
+            self.statuses.append((time.monotonic(), values))
+
+        self.node.create_subscription(DiagnosticStatus, topic, keep,
+                                      qos_profile(TOPIC_QOS[names.STATUS_TOPIC]))
+
+    def trigger(self, service: str, timeout: float) -> str:
+        """Call a std_srvs/Trigger service; its message.
+
+        Raises:
+            BenchError: no such service within `timeout`, no answer, or success false.
+        """
+        from std_srvs.srv import Trigger
+
+        client = self.node.create_client(Trigger, service)
+        try:
+            deadline = time.monotonic() + timeout
+            while not client.service_is_ready():
+                if time.monotonic() > deadline:
+                    raise BenchError(f'{service}: not available within {timeout:g} s')
+                self.executor.spin_once(timeout_sec=0.05)
+            future = client.call_async(Trigger.Request())
+            self.executor.spin_until_future_complete(
+                future, timeout_sec=max(0.1, deadline - time.monotonic()))
+            response = future.result()
+            if response is None:
+                raise BenchError(f'{service}: no answer within {timeout:g} s')
+            if not response.success:
+                raise BenchError(f'{service}: {response.message}')
+            return str(response.message)
+        finally:
+            self.node.destroy_client(client)
+
+    def wait_status(self, key: str, value: str, timeout: float,
+                    alive: Sequence[NodeProcess] = ()) -> dict[str, str]:
+        """The first status whose `key` is `value` and that carries `wrench_published` (a run's
+        final status), spinning until it comes.
+
+        Raises:
+            BenchError: not within `timeout`, or one of `alive` exited meanwhile.
+        """
+        from dock_interfaces_py import names
+
+        deadline = time.monotonic() + timeout
+        while True:
+            for _, values in self.statuses:
+                if values.get(key) == value and names.STATUS_KEY_PUBLISHED in values:
+                    return values
+            for node in alive:
+                if node.returncode is not None:
+                    raise BenchError(f'{node.name} exited ({node.returncode}); last output:\n'
+                                     + tail(node))
+            if time.monotonic() > deadline:
+                raise BenchError(f'no final status with {key} {value} within {timeout:g} s')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
