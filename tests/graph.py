@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import array
-import fcntl
 import importlib
 import itertools
 import json
@@ -25,7 +24,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -41,12 +39,12 @@ from std_srvs.srv import Trigger
 from dock_interfaces_py import names
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import qos_profile
+from dock_sim import launch
 from dock_sim.launch import OFF_HOST_DISCOVERY
 
 ROOT = Path(__file__).resolve().parents[1]
 PLATFORM_YAML = ROOT / 'config' / 'platform.yaml'
 SCENARIOS_YAML = ROOT / 'config' / 'scenarios.yaml'
-DOMAINS = range(1, 102)      # ROS_DOMAIN_IDs safe from the Linux ephemeral port range
 STOP_TIMEOUT = 5.0           # s from SIGINT to SIGKILL
 _graphs = itertools.count()
 _clients = itertools.count()  # rosout wants node names unique within a process
@@ -56,43 +54,9 @@ class GraphError(AssertionError):
     """A bounded wait ran out; the message says what was awaited and shows the process logs."""
 
 
-def domains_in_use() -> set[int]:
-    """Domains with a DDS participant on this host, by the UDP ports their participants bind.
-
-    RTPS gives domain d the ports 7400 + 250 d + [0, 250); this catches graphs started by
-    anyone, not only through this harness.
-    """
-    used = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            rows = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for row in rows:
-            port = int(row.split()[1].rsplit(':', 1)[1], 16)
-            if port >= 7400:
-                used.add((port - 7400) // 250)
-    return used
-
-
 def reserve_domain() -> tuple[int, IO[str]]:
-    """Lock a free ROS_DOMAIN_ID; the lock lasts as long as the returned file is open."""
-    lock_dir = Path(tempfile.gettempdir()) / 'dock_sim_ros_domains'
-    lock_dir.mkdir(exist_ok=True)
-    start = os.getpid() * 7 + next(_graphs)
-    busy = domains_in_use()
-    for k in range(len(DOMAINS)):
-        domain = DOMAINS[(start + k) % len(DOMAINS)]
-        if domain in busy:
-            continue
-        lock = open(lock_dir / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock.close()
-            continue
-        return domain, lock
-    raise GraphError(f'no free ROS_DOMAIN_ID in {DOMAINS.start}..{DOMAINS.stop - 1}')
+    """Lock a free ROS_DOMAIN_ID (dock_sim.launch); the lock lasts while the file is open."""
+    return launch.reserve_domain(next(_graphs))
 
 
 def ros_arg(value: object) -> str:

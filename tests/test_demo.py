@@ -10,17 +10,17 @@ from pathlib import Path
 
 import pytest
 
-from dock_sim.launch import pick_domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope='module')
-def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess[str]]:
+def demo(
+        tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess[str]]:
     out = tmp_path_factory.mktemp('demo') / 'out'
     done = subprocess.run(
         [sys.executable, '-m', 'dock_sim.cli', 'demo', '--out', str(out), '--quiet',
-         '--domain-id', str(pick_domain_id(salt=23)), '--timeout', '300'],
+         '--timeout', '300'],
         capture_output=True, text=True, timeout=420, cwd=ROOT)
     return out, done
 

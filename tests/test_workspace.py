@@ -58,7 +58,7 @@ def test_installed_simulate_runs_from_the_install_tree(install: Path) -> None:
 
 def test_graph_runs_from_the_install_tree(install: Path, tmp_path: Path) -> None:
     """The README's by-hand recipe: source install/setup.bash, start the nodes from lib/."""
-    from dock_sim.launch import Graph, pick_domain_id
+    from dock_sim.launch import Graph, reserved_domain
 
     lib = install / 'dock_sim' / 'lib' / 'dock_sim'
     share = install / 'dock_sim' / 'share' / 'dock_sim' / 'config'
@@ -73,7 +73,7 @@ def test_graph_runs_from_the_install_tree(install: Path, tmp_path: Path) -> None
         return ['bash', '-c', f'source {install}/setup.bash && exec {lib / exe} --ros-args '
                               f'{args}']
 
-    with Graph(pick_domain_id(salt=31)) as graph:
+    with reserved_domain(31) as domain, Graph(domain) as graph:
         recorder = graph.start('recorder', sourced('recorder_node', '-p', f'output:={bag}'))
         for ns in ('equivalent', 'two_body'):
             graph.start(ns, sourced('physics_node', '-r', f'__ns:=/{ns}', '--params-file',

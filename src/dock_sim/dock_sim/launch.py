@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+from dock_sim.core.errors import DockSimError
 
 # ROS 2 domain ids 0..101 are safe with the default port mapping; 0 is everyone's default.
 DOMAIN_ID_RANGE = range(1, 102)
@@ -24,6 +29,66 @@ def pick_domain_id(salt: int = 0) -> int:
     """A domain id derived from the process id, so concurrent graphs do not share one."""
     span = len(DOMAIN_ID_RANGE)
     return DOMAIN_ID_RANGE.start + (os.getpid() * 7 + salt) % span
+
+
+# One lock file per domain, shared by the demo, the bench and the test harness, so graphs
+# started at the same time on this host never share a domain.
+LOCK_DIR = Path(tempfile.gettempdir()) / 'dock_sim_ros_domains'
+# RTPS gives domain d the UDP ports 7400 + 250 d + [0, 250).
+_PORT_BASE, _PORTS_PER_DOMAIN = 7400, 250
+
+
+def domains_in_use() -> set[int]:
+    """Domains with a DDS participant on this host, by the UDP ports their participants bind.
+
+    This catches graphs started by anyone, not only through dock_sim.
+    """
+    used = set()
+    for table in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            port = int(row.split()[1].rsplit(':', 1)[1], 16)
+            if port >= _PORT_BASE:
+                used.add((port - _PORT_BASE) // _PORTS_PER_DOMAIN)
+    return used
+
+
+def reserve_domain(salt: int = 0) -> tuple[int, IO[str]]:
+    """Lock a ROS_DOMAIN_ID no participant on this host uses; held while the file is open.
+
+    Raises:
+        DockSimError: every domain in DOMAIN_ID_RANGE is busy.
+    """
+    LOCK_DIR.mkdir(exist_ok=True)
+    busy = domains_in_use()
+    first = pick_domain_id(salt)
+    span = len(DOMAIN_ID_RANGE)
+    for k in range(span):
+        domain = DOMAIN_ID_RANGE.start + (first - DOMAIN_ID_RANGE.start + k) % span
+        if domain in busy:
+            continue
+        lock = open(LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        return domain, lock
+    raise DockSimError(f'no free ROS_DOMAIN_ID in {DOMAIN_ID_RANGE.start}..'
+                       f'{DOMAIN_ID_RANGE.stop - 1}')
+
+
+@contextlib.contextmanager
+def reserved_domain(salt: int = 0) -> Iterator[int]:
+    """A free ROS_DOMAIN_ID, locked for the duration of the block."""
+    domain, lock = reserve_domain(salt)
+    try:
+        yield domain
+    finally:
+        lock.close()
 
 
 def graph_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:

@@ -1,80 +1,23 @@
 """What the ROS rows share: a domain of their own, their processes, and an rclpy client.
 
-A row's graph runs on a ROS_DOMAIN_ID that `pick_domain_id` derives from the pid and the row's
-salt, moved on past any domain another participant on this host already uses, and locked the
-way tests/graph.py locks its domains (a lock file per domain in the temp directory), so that
-the bench and graph tests running beside it never share a domain. Discovery stays on localhost.
+A row's graph runs on a ROS_DOMAIN_ID reserved by `dock_sim.launch.reserved_domain` (free on
+this host, and locked as the demo and the test harness lock theirs), so the bench and graph
+tests running beside it never share a domain. Discovery stays on localhost.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from dock_sim.bench.errors import BenchError
-from dock_sim.launch import DOMAIN_ID_RANGE, Graph, NodeProcess, graph_environment, pick_domain_id
-
-LOCK_DIR = Path(tempfile.gettempdir()) / 'dock_sim_ros_domains'  # shared with tests/graph.py
-# RTPS gives domain d the UDP ports 7400 + 250 d + [0, 250).
-_PORT_BASE, _PORTS_PER_DOMAIN = 7400, 250
-
-
-def domains_in_use() -> set[int]:
-    """Domains with a DDS participant on this host, from the UDP ports bound."""
-    used = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            rows = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for row in rows:
-            port = int(row.split()[1].rsplit(':', 1)[1], 16)
-            if port >= _PORT_BASE:
-                used.add((port - _PORT_BASE) // _PORTS_PER_DOMAIN)
-    return used
-
-
-@contextmanager
-def reserved_domain(salt: int) -> Iterator[int]:
-    """A free ROS_DOMAIN_ID, locked for the duration of the block.
-
-    Raises:
-        BenchError: every domain is busy.
-    """
-    LOCK_DIR.mkdir(exist_ok=True)
-    busy = domains_in_use()
-    first = pick_domain_id(salt)
-    span = len(DOMAIN_ID_RANGE)
-    lock: IO[str] | None = None
-    domain = 0
-    for k in range(span):
-        domain = DOMAIN_ID_RANGE.start + (first - DOMAIN_ID_RANGE.start + k) % span
-        if domain in busy:
-            continue
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        lock = handle
-        break
-    if lock is None:
-        raise BenchError(f'no free ROS_DOMAIN_ID in {DOMAIN_ID_RANGE.start}..'
-                         f'{DOMAIN_ID_RANGE.stop - 1}')
-    try:
-        yield domain
-    finally:
-        lock.close()
-
+from dock_sim.launch import Graph, NodeProcess, graph_environment
+from dock_sim.launch import reserved_domain  # noqa: F401 (the rows use ros.reserved_domain)
 
 @contextmanager
 def ros_environment(domain: int) -> Iterator[None]:

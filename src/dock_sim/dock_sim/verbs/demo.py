@@ -13,7 +13,7 @@ from pathlib import Path
 from dock_interfaces_py import names
 from dock_sim.core.config import default_config_dir
 from dock_sim.core.errors import DockSimError
-from dock_sim.launch import Graph, node_command, pick_domain_id
+from dock_sim.launch import Graph, node_command, reserve_domain
 
 EXIT_FAILED = 1
 
@@ -34,13 +34,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.domain_id is not None:
+        return run_graph(args, args.domain_id)
+    domain, lock = reserve_domain()  # free on this host, and held until the demo ends
+    try:
+        return run_graph(args, domain)
+    finally:
+        lock.close()
+
+
+def run_graph(args: argparse.Namespace, domain: int) -> int:
+    """Run the graph on `domain`, then the analysis; the exit code of the demo."""
     out: Path = args.out or Path('out') / datetime.now().strftime('demo-%Y%m%d-%H%M%S')
     bag = out / 'bag'
     if bag.exists():
         raise DockSimError(f'{bag}: already exists; choose another --out')
     out.mkdir(parents=True, exist_ok=True)
     config = default_config_dir()
-    domain = args.domain_id if args.domain_id is not None else pick_domain_id()
     started = time.monotonic()
 
     def log(line: str) -> None:
