@@ -20,7 +20,7 @@ from dock_sim import cli
 from dock_sim.analysis import analyze, measure, read_bag
 from dock_sim.analysis.cdr import decode_wrenches, decode_wrenches_reference, encode_wrenches
 from dock_sim.analysis.metrics import PAPER_PEAK_FORCE_N, Comparison, RunMetrics, settling_time
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 from dock_sim.core.simulation import RunResult
 
 DURATION = 2.0

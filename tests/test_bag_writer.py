@@ -15,7 +15,7 @@ from rosbags.typesys import Stores, get_typestore
 from dock_sim.bag import metadata
 from dock_sim.bag.background import BackgroundWriter
 from dock_sim.bag.writer import OPEN_DIR, SplitWriter, TopicSpec, prepare_output
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 STORAGES = ('mcap', 'sqlite3')

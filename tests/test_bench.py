@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import MISS, PASS, ROWS, SMOKE, parse_rows, status_of
 
 

@@ -13,7 +13,7 @@ from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import (SimConfig, default_config_dir, load_params_file,
                                   load_sim_config)
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 from dock_sim.core.scenarios import load_scenarios
 
 

@@ -41,7 +41,7 @@ from dock_interfaces_py.errors import ParameterValueError
 from dock_interfaces_py.markers import ScenarioMarker
 from dock_sim import cli, launch
 from dock_sim.core.config import SimConfig, load_sim_config
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 from graph import Client, Graph, NodeProcess, reserve_domain
 
 ROOT = Path(__file__).resolve().parents[1]

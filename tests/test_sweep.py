@@ -16,7 +16,7 @@ import yaml
 
 from dock_sim import cli
 from dock_sim.core import simulation
-from dock_sim.core.errors import PhysicsError
+from dock_sim.errors import PhysicsError
 from dock_sim.sweep import JournalError, SpecError, load_spec, parse_spec
 from dock_sim.sweep.api import run_sweep
 from dock_sim.sweep.journal import JOURNAL_NAME, Journal

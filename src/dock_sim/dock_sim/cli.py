@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from dock_interfaces_py.errors import InterfaceError
-from dock_sim.core.errors import DockSimError
+from dock_sim.errors import DockSimError
 
 # verb -> (module in dock_sim.verbs, one-line help). Every verb module is imported to build
 # the parser, so keep their top-level imports light (no pybullet, rclpy or matplotlib).

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from dock_sim.core.errors import DockSimError
+from dock_sim.errors import DockSimError
 
 # ROS 2 domain ids 0..101 are safe with the default port mapping; 0 is everyone's default.
 DOMAIN_ID_RANGE = range(1, 102)

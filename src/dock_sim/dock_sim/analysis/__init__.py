@@ -7,7 +7,7 @@ from pathlib import Path
 
 from dock_sim.analysis.content import BagContent, Scenario, read_bag, scenarios
 from dock_sim.analysis.metrics import Comparison, RunMetrics, compare, run_metrics
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 
 __all__ = ['Analysis', 'analyze', 'measure', 'read_bag']
 

@@ -16,7 +16,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 # What rosbags and the storage libraries raise on a truncated or corrupt file. A damaged

@@ -9,7 +9,7 @@ from typing import NamedTuple, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 # CDR layout of geometry_msgs/msg/WrenchStamped (XCDR1, as rmw_fastrtps and rosbags write it).
 # A 4-byte encapsulation header comes first; alignment counts from the byte after it.

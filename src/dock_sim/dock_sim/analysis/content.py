@@ -15,7 +15,7 @@ from dock_interfaces_py.errors import InterfaceError
 from dock_interfaces_py.markers import ScenarioMarker
 from dock_sim.analysis.bagfile import Bag, BagTopic
 from dock_sim.analysis.cdr import WrenchColumns, decode_wrenches, decode_wrenches_reference
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 _WRENCH_SUFFIX = '/' + names.WRENCH_TOPIC
 _CAPTURED_PHASES = (names.PHASE_CAPTURED, names.PHASE_SETTLED)

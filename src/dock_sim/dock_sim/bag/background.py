@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Union
 
 from dock_sim.bag.writer import SplitWriter, TopicSpec
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 if TYPE_CHECKING:
     from rosbags.rosbag2.metadata import Metadata

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, cast
 
 import yaml
 
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 if TYPE_CHECKING:
     from rosbags.rosbag2.metadata import FileInformation, Metadata, TopicWithMessageCount

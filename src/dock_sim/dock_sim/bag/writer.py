@@ -11,7 +11,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, TypesysError, get_typestore
 
 from dock_sim.bag import metadata
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos

@@ -22,7 +22,7 @@ import numpy as np
 from dock_sim.analysis.bagfile import Bag
 from dock_sim.analysis.bench import TOPIC, write_bench_bag
 from dock_sim.analysis.cdr import decode_wrenches, decode_wrenches_reference
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 
 ROW = 'analysis'

@@ -17,10 +17,10 @@ import time
 
 import pybullet
 
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 from dock_sim.core.config import SimConfig, load_sim_config
-from dock_sim.core.errors import DivergenceError
+from dock_sim.errors import DivergenceError
 from dock_sim.core.platform import DockingPlatform
 from dock_sim.core.scenarios import load_scenarios
 from dock_sim.core.simulation import Simulation

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from dock_sim.bench import ros
 from dock_sim.bench.core import MODELS, core_run
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 from dock_sim.core.config import load_sim_config
 from dock_sim.core.scenarios import load_scenarios

@@ -23,7 +23,7 @@ from typing import Any
 from dock_interfaces_py import names
 from dock_sim.bench import ros
 from dock_sim.bench.core import core_run
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 from dock_sim.core.config import SimConfig, default_config_dir, load_sim_config
 from dock_sim.core.scenarios import load_scenarios

@@ -33,7 +33,7 @@ import numpy as np
 
 from dock_interfaces_py import names
 from dock_sim.bench import ros
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 from dock_sim.launch import Graph, node_command
 

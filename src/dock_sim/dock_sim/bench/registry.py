@@ -7,7 +7,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple, Protocol, TypedDict
 
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 
 PASS = 'PASS'
 MISS = 'MISS'

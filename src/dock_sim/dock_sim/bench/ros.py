@@ -15,7 +15,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from dock_sim.bench.errors import BenchError
+from dock_sim.errors import BenchError
 from dock_sim.launch import Graph, NodeProcess, graph_environment
 from dock_sim.launch import reserved_domain  # noqa: F401 (the rows use ros.reserved_domain)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 from dock_sim.fileio import read_yaml
 
 

@@ -10,7 +10,7 @@ import pybullet
 
 from dock_sim.core import geometry
 from dock_sim.core.config import SimConfig
-from dock_sim.core.errors import PhysicsError
+from dock_sim.errors import PhysicsError
 from dock_sim.core.geometry import Array
 from dock_sim.core.linalg3 import (IDENTITY3, ZERO3, Mat3, Vec3, add, column, cross, dot, mat3,
                                    mat_t_vec, mat_vec, neg, scale, sub, to_array, vec3)

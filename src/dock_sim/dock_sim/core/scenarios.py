@@ -10,7 +10,7 @@ from dock_interfaces_py import names
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import default_config_dir, load_params_file
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 
 
 @dataclass(frozen=True)

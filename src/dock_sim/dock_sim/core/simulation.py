@@ -12,7 +12,7 @@ import numpy as np
 from dock_interfaces_py import names
 from dock_sim.core import equations
 from dock_sim.core.config import Model, SimConfig
-from dock_sim.core.errors import DivergenceError
+from dock_sim.errors import DivergenceError
 from dock_sim.core.geometry import Array
 from dock_sim.core.linalg3 import dot, mat_t_vec, to_array
 from dock_sim.core.platform import BodyState, DockingPlatform

@@ -41,7 +41,7 @@ from dock_interfaces_py.params import (CORE_SPECS, PHYSICS_NODE_PARAMS, ParamSpe
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
 from dock_sim.core.config import SimConfig
-from dock_sim.core.errors import DivergenceError, PhysicsError
+from dock_sim.errors import DivergenceError, PhysicsError
 from dock_sim.core.geometry import matrix_to_quaternion
 from dock_sim.core.models import build_layout
 from dock_sim.core.simulation import Sample, Simulation

@@ -36,7 +36,7 @@ from dock_interfaces_py.ros import descriptor, qos_profile, ros_default
 from dock_sim.bag import metadata
 from dock_sim.bag.background import Batch, BackgroundWriter
 from dock_sim.bag.writer import TopicSpec, prepare_output
-from dock_sim.core.errors import BagError
+from dock_sim.errors import BagError
 
 # The recorder's reader queues: the contract's reliability and durability, but deeper than the
 # publishers' 1000. DDS fills them from its own threads, so they hold what the Python take loop

@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosReliability, QosTime
 
 from dock_sim.analysis.bagfile import Bag, BagTopic
-from dock_sim.core.errors import BagError, ConfigError
+from dock_sim.errors import BagError, ConfigError
 
 NODE_NAME = 'replay_node'
 # rosbag2 writes an unset deadline / lifespan / lease as this "infinite" duration.

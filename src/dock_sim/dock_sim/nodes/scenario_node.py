@@ -40,7 +40,7 @@ from dock_interfaces_py.markers import ScenarioMarker
 from dock_interfaces_py.params import SCENARIO_NODE_PARAMS, Value, validate_all
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 from dock_sim.core.scenarios import Scenario, parse_scenarios
 
 EXIT_OK = 0

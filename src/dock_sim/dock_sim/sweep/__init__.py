@@ -6,7 +6,7 @@ pyarrow) because every pool worker imports it to reach `runner.run_case`.
 
 from __future__ import annotations
 
-from dock_sim.sweep.errors import JournalError, SpecError, SweepError
+from dock_sim.errors import JournalError, SpecError, SweepError
 from dock_sim.sweep.spec import Case, SweepSpec, load_spec, parse_spec
 
 __all__ = ['Case', 'JournalError', 'SpecError', 'SweepError', 'SweepSpec', 'load_spec',

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from dock_sim.sweep import output, plots
-from dock_sim.sweep.errors import SweepError
+from dock_sim.errors import SweepError
 from dock_sim.sweep.journal import Journal, Row
 from dock_sim.sweep.runner import (Progress, client_executor, dask_cluster, execute,
                                    local_pool, sorted_rows)

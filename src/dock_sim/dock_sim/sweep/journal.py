@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import IO, Any
 
-from dock_sim.sweep.errors import JournalError
+from dock_sim.errors import JournalError
 
 JOURNAL_NAME = 'journal.jsonl'
 MAGIC = 'dock_sim.sweep.journal'

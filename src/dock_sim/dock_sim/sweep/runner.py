@@ -16,7 +16,7 @@ from typing import IO, Any
 
 from dock_sim.core import simulation
 from dock_sim.core.config import SimConfig
-from dock_sim.sweep.errors import SweepError
+from dock_sim.errors import SweepError
 from dock_sim.sweep.journal import Journal, Row
 from dock_sim.sweep.spec import Case, SweepSpec
 

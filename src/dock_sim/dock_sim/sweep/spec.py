@@ -19,9 +19,9 @@ import numpy as np
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import SimConfig, flatten, load_sim_config
-from dock_sim.core.errors import ConfigError
+from dock_sim.errors import ConfigError
 from dock_sim.fileio import read_yaml
-from dock_sim.sweep.errors import SpecError
+from dock_sim.errors import SpecError
 
 FORMAT = 1                 # bump when the meaning of a spec or of the case expansion changes
 MAX_CASES = 100_000        # a guard against a grid whose product was not meant

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from dock_interfaces_py import names
 from dock_sim.core.config import default_config_dir
-from dock_sim.core.errors import DockSimError
+from dock_sim.errors import DockSimError
 from dock_sim.launch import Graph, node_command, reserve_domain
 
 EXIT_FAILED = 1

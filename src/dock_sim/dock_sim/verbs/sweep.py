@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     # Imported here: the CLI builds every verb's parser, and this one pulls in matplotlib.
     from dock_sim.sweep.api import run_sweep
-    from dock_sim.sweep.errors import SweepError
+    from dock_sim.errors import SweepError
     from dock_sim.sweep.output import summary_markdown
     from dock_sim.sweep.runner import stderr_progress
     from dock_sim.sweep.spec import load_spec

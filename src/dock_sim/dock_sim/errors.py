@@ -1,4 +1,4 @@
-"""Errors of the dock_sim package."""
+"""Errors of the dock_sim package: one hierarchy, so the CLI turns any of them into one line."""
 
 from __future__ import annotations
 
@@ -30,5 +30,21 @@ class BagError(DockSimError):
     """A bag cannot be read or written; the message names the path and the problem."""
 
 
-__all__ = ['BagError', 'ConfigError', 'DivergenceError', 'DockSimError', 'ParameterValueError',
-           'PhysicsError']
+class SweepError(DockSimError):
+    """Base of every sweep error; the CLI prints it as one line and exits 2."""
+
+
+class SpecError(SweepError, ValueError):
+    """A sweep spec cannot be used; the message names the file, the key and what is allowed."""
+
+
+class JournalError(SweepError):
+    """A sweep journal cannot be resumed: another spec wrote it, or it is corrupt or in use."""
+
+
+class BenchError(DockSimError):
+    """A benchmark cannot run or gave no usable number; the message names the row."""
+
+
+__all__ = ['BagError', 'BenchError', 'ConfigError', 'DivergenceError', 'DockSimError',
+           'JournalError', 'ParameterValueError', 'PhysicsError', 'SpecError', 'SweepError']
