@@ -185,6 +185,47 @@ def test_final_status_received_after_the_next_run_began(
             runs[scenario]['two_body'].dissipated_energy, rel=1e-12)
 
 
+@pytest.mark.parametrize('late', ['wrench', 'status'])
+def test_statuses_are_placed_by_run_number_not_receive_time(
+        tmp_path: Path, messages: list[dock_bags.Message],
+        runs: dict[str, dict[str, RunResult]], late: str) -> None:
+    # The recorder receives dock/status on a participant of its own, and the wrench stream is
+    # flow-controlled: either can be logged late against the other. 'wrench': the second run's
+    # wrenches are all logged after every one of its statuses. 'status': a lost status waits
+    # for its writer's heartbeat, and it and the statuses after it (a reliable reader keeps
+    # their order) are logged after the second run's first wrench.
+    wrench_topic, status_topic = (f'/equivalent/{t}' for t in (names.WRENCH_TOPIC,
+                                                              names.STATUS_TOPIC))
+    wrench = [m.log_time for m in messages if m.topic == wrench_topic]
+    second_start = next(t for prev, t in zip(wrench, wrench[1:]) if t - prev > 10_000_000)
+    moved = []
+    if late == 'wrench':
+        last_status = max(m.log_time for m in messages if m.topic == status_topic)
+        shift = last_status - second_start + 1_000_000
+        for m in messages:
+            lag = m.topic == wrench_topic and m.log_time >= second_start
+            moved.append(dock_bags.Message(m.topic, m.log_time + shift * lag, m.data))
+    else:
+        held = 0
+        for m in messages:
+            if m.topic == status_topic and m.log_time <= second_start:
+                held += 1
+                m = dock_bags.Message(m.topic, second_start + 1_000_000 + held, m.data)
+            moved.append(m)
+        assert held >= 4  # the whole first run's statuses and the second's first ones
+    moved.sort(key=lambda m: m.log_time)
+    content = read_bag(dock_bags.write_bag(tmp_path / 'bag', moved))
+    rows = {(r.scenario, r.model): r for r in measure(content).runs}
+    for scenario, by_model in runs.items():
+        for model, result in by_model.items():
+            row = rows[(scenario, model)]
+            assert row.dissipated_energy_j == pytest.approx(result.dissipated_energy, rel=1e-12)
+            assert row.final_phase == result.phase
+            assert row.wrench_published == row.wrench_messages == len(result.series.time)
+            assert row.captured == (result.capture_time is not None)
+    assert not content.partial, content.notes
+
+
 def test_settling_time_is_when_force_stays_in_the_band() -> None:
     t = np.arange(8) * 0.1
     force = np.array([0.0, 100.0, 50.0, 3.0, 1.0, 2.5, 1.0, 0.5])

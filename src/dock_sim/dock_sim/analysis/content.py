@@ -204,9 +204,13 @@ def _wrench_topics(topics: dict[str, BagTopic]) -> dict[str, str]:
 def split_runs(columns: WrenchColumns, model: str, statuses: list[Status]) -> list[Run]:
     """Cut one model's wrench stream where its header stamps go back (each run starts at 0).
 
-    A status belongs to the run whose first wrench the recorder received last before it; where
-    the statuses carry the physics node's run number, a status goes to the run of its number
-    instead, so a final status received just after the next run began still counts.
+    Statuses are placed by the run number they carry, not by when they were received: the
+    recorder receives dock/status on a DDS participant of its own while the wrench stream is
+    flow-controlled, so a run's statuses can be logged well before its first wrench, or a late
+    one after the next run's. The k-th run of wrenches is the k-th run number the statuses name
+    (in the order their writer sent them, which a reliable reader keeps). Only where the bag
+    holds a different number of numbered runs (a run's statuses all lost, say) does receive
+    time decide, helped by the run numbers where it can.
     """
     if len(columns) == 0:
         return []
@@ -214,13 +218,41 @@ def split_runs(columns: WrenchColumns, model: str, statuses: list[Status]) -> li
     ends = np.concatenate([starts[1:], [len(columns)]])
     first_log = columns.log_time[starts]
     status_times = np.asarray([s.log_time for s in statuses], np.int64)
-    owner = [int(o) for o in np.searchsorted(first_log, status_times, side='right') - 1]
+    by_time = [int(o) for o in np.searchsorted(first_log, status_times, side='right') - 1]
+    segments = _run_segments(statuses)
+    owner = (segments if max(segments, default=-1) + 1 == len(starts)
+             else _owner_by_time(statuses, by_time, len(starts)))
+    # An idle status reports the run number of the run before it, or 0 before the first.
+    owner = [o if s.phase != names.PHASE_IDLE else t for s, o, t in zip(statuses, owner, by_time)]
+    return [Run(model, k, columns.rows(int(a), int(b)),
+                tuple(s for s, o in zip(statuses, owner) if o == k))
+            for k, (a, b) in enumerate(zip(starts, ends))]
+
+
+def _run_segments(statuses: list[Status]) -> list[int]:
+    """For each status, the ordinal of its run: 0 for the first run number named, 1 for the
+    next, ...; -1 for idle or unnumbered statuses. A physics node numbers its runs 1, 2, ... and
+    a restarted one starts again, so a new run is wherever the number changes."""
+    out, current, ordinal = [], None, -1
+    for s in statuses:
+        number = s.values.get(names.STATUS_KEY_RUN)
+        if s.phase == names.PHASE_IDLE or number is None:
+            out.append(-1)
+            continue
+        if number != current:
+            current, ordinal = number, ordinal + 1
+        out.append(ordinal)
+    return out
+
+
+def _owner_by_time(statuses: list[Status], by_time: list[int], count: int) -> list[int]:
+    """Receive-time ownership (the run whose first wrench came last before the status),
+    corrected by run number where a run's final status (or most of its statuses) names one."""
+    owner = list(by_time)
     numbers: dict[str, int] = {}
-    for k in range(len(starts)):
+    for k in range(count):
         mine = [s for s, o in zip(statuses, owner)
                 if o == k and s.phase != names.PHASE_IDLE and names.STATUS_KEY_RUN in s.values]
-        # The final status names the run for sure; else the number most statuses carry (the
-        # next run's first status can arrive before that run's first wrench).
         final = [s for s in mine if names.STATUS_KEY_PUBLISHED in s.values]
         votes = Counter(s.values[names.STATUS_KEY_RUN] for s in mine)
         if final:
@@ -231,11 +263,7 @@ def split_runs(columns: WrenchColumns, model: str, statuses: list[Status]) -> li
         number = s.values.get(names.STATUS_KEY_RUN)
         if s.phase != names.PHASE_IDLE and number in numbers:
             owner[i] = numbers[number]
-    runs = []
-    for k, (a, b) in enumerate(zip(starts, ends)):
-        runs.append(Run(model, k, columns.rows(int(a), int(b)),
-                        tuple(s for s, o in zip(statuses, owner) if o == k)))
-    return runs
+    return owner
 
 
 def scenarios(content: BagContent) -> list[Scenario]:
