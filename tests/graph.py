@@ -25,9 +25,10 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NamedTuple
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -350,6 +351,36 @@ class Graph:
             if marker in environ.split(b'\0'):
                 found.append(int(entry.name))
         return found
+
+
+class IdlePhysics(NamedTuple):
+    """A graph's physics node, idle, and a client subscribed to its topics."""
+
+    graph: Graph
+    node: NodeProcess
+    client: Client
+    status: list[dict[str, Any]]               # its dock/status messages, in arrival order
+    received: dict[str, list[dict[str, Any]]]  # those of the other topics asked for, by topic
+
+
+@contextmanager
+def idle_physics(workdir: Path, timeout: float, *topics: str,
+                 **params: object) -> Iterator[IdlePhysics]:
+    """A graph with one physics node in the root namespace (`params` as `Graph.physics_node`
+    takes them) and a client subscribed to its dock/status and to `topics`, entered once the
+    node reports idle; closed, with no process left over, on exit."""
+    graph = Graph(workdir)
+    try:
+        node = graph.physics_node(**params)
+        client = graph.client()
+        status = client.subscribe('/' + names.STATUS_TOPIC)
+        received = {topic: client.subscribe(topic) for topic in topics}
+        graph.wait_until('the idle status', lambda: any(s['message'] == 'idle' for s in status),
+                         timeout, client)
+        yield IdlePhysics(graph, node, client, status, received)
+    finally:
+        graph.close()
+    assert graph.leftovers() == [], 'processes of the graph outlived it'
 
 
 # -------------------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import math
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import pytest
 import yaml
@@ -16,7 +16,7 @@ from dock_interfaces_py.markers import ScenarioMarker
 from dock_interfaces_py.params import PHYSICS_NODE_PARAMS
 from dock_sim.core.config import load_sim_config
 from dock_sim.core.simulation import run as run_core
-from graph import Client, Graph, NodeProcess, messages
+from graph import Client, Graph, IdlePhysics, idle_physics, messages
 
 PHYSICS = '/physics_node'
 PLATFORM_VALUES = {'relative_velocity': 0.4, 'pitch_deg': 0.0, 'chaser.mass': 8082.0,
@@ -33,27 +33,12 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
     assert g.leftovers() == [], 'graph processes still running after teardown'
 
 
-class PhysicsGraph(NamedTuple):
-    graph: Graph
-    node: NodeProcess
-    client: Client
-    status: list[dict[str, Any]]
-
-
 @pytest.fixture(scope='module')
-def physics(tmp_path_factory: pytest.TempPathFactory) -> Iterator[PhysicsGraph]:
+def physics(tmp_path_factory: pytest.TempPathFactory) -> Iterator[IdlePhysics]:
     """One physics node in the root namespace, shared by the parameter tests."""
-    g = Graph(tmp_path_factory.mktemp('physics'))
-    try:
-        node = g.physics_node(duration=SHORT, real_time_factor=0.0)
-        client = g.client()
-        status = client.subscribe('/' + names.STATUS_TOPIC)
-        g.wait_until('the idle status', lambda: any(s['message'] == 'idle' for s in status),
-                     STARTUP, client)
-        yield PhysicsGraph(g, node, client, status)
-    finally:
-        g.close()
-    assert g.leftovers() == []
+    with idle_physics(tmp_path_factory.mktemp('physics'), STARTUP, duration=SHORT,
+                      real_time_factor=0.0) as physics:
+        yield physics
 
 
 def values(status: dict[str, Any]) -> dict[str, str]:
@@ -77,7 +62,7 @@ def start_run(client: Client, node: str = PHYSICS) -> int:
     return int(reply.message[len(names.START_REPLY_PREFIX):])
 
 
-def wait_final(physics: PhysicsGraph, run: int, timeout: float = 30.0) -> dict[str, str]:
+def wait_final(physics: IdlePhysics, run: int, timeout: float = 30.0) -> dict[str, str]:
     key = (PHYSICS, run)
     physics.graph.wait_until(f'the final status of run {run}',
                              lambda: key in final_statuses(physics.status), timeout,
@@ -112,7 +97,7 @@ def wait_final(physics: PhysicsGraph, run: int, timeout: float = 30.0) -> dict[s
     pytest.param({'model': 'two_body'}, ['read-only', 'model'], id='read-only'),
 ])
 def test_physics_node_rejects_bad_values_with_a_reason(
-        physics: PhysicsGraph, request_values: dict[str, object], expected: list[str]) -> None:
+        physics: IdlePhysics, request_values: dict[str, object], expected: list[str]) -> None:
     result = physics.client.set_parameters(PHYSICS, request_values)
     assert not result.successful
     assert '\n' not in result.reason
@@ -122,7 +107,7 @@ def test_physics_node_rejects_bad_values_with_a_reason(
     assert now == PLATFORM_VALUES
 
 
-def test_physics_node_declares_every_spec_with_its_descriptor(physics: PhysicsGraph) -> None:
+def test_physics_node_declares_every_spec_with_its_descriptor(physics: IdlePhysics) -> None:
     described = physics.client.describe_parameters(PHYSICS, [s.name for s in PHYSICS_NODE_PARAMS])
     assert set(described) == {s.name for s in PHYSICS_NODE_PARAMS}
     pitch = described['pitch_deg']
@@ -151,7 +136,7 @@ def test_physics_node_refuses_to_start_on_bad_parameters(graph: Graph, params: d
     assert 'Traceback' not in errors
 
 
-def test_atomic_set_of_velocity_and_pitch_applies_to_the_next_run(physics: PhysicsGraph) -> None:
+def test_atomic_set_of_velocity_and_pitch_applies_to_the_next_run(physics: IdlePhysics) -> None:
     changes = {'relative_velocity': 0.3, 'pitch_deg': 10.0}
     result = physics.client.set_parameters(PHYSICS, changes)
     try:
@@ -174,7 +159,7 @@ def test_atomic_set_of_velocity_and_pitch_applies_to_the_next_run(physics: Physi
 
 
 def test_parameters_are_locked_during_a_run_and_reset_returns_to_idle(
-        physics: PhysicsGraph) -> None:
+        physics: IdlePhysics) -> None:
     client = physics.client
     assert client.set_parameters(PHYSICS, {'real_time_factor': 1.0, 'duration': 60.0}).successful
     try:
@@ -210,7 +195,7 @@ def test_parameters_are_locked_during_a_run_and_reset_returns_to_idle(
     assert physics.status[-1]['level'] == 0 and physics.status[-2]['level'] == 2
 
 
-def test_a_diverging_run_ends_failed_with_the_reason(physics: PhysicsGraph) -> None:
+def test_a_diverging_run_ends_failed_with_the_reason(physics: IdlePhysics) -> None:
     # A stiff contact at a coarse step gains energy: the core's divergence check stops it.
     # time_step and publish_rate change together, which only an atomic set allows.
     changes = {'contact.stiffness': 1.0e8, 'time_step': 0.002, 'publish_rate': 500.0}
@@ -231,7 +216,7 @@ def test_a_diverging_run_ends_failed_with_the_reason(physics: PhysicsGraph) -> N
     assert last['level'] == 2  # ERROR
 
 
-def test_services_answer_while_a_fast_run_steps(physics: PhysicsGraph) -> None:
+def test_services_answer_while_a_fast_run_steps(physics: IdlePhysics) -> None:
     # At real_time_factor 0 the run thread never sleeps (600 s of sim time take tens of seconds
     # of wall time); the services still get their turn within a few seconds.
     client = physics.client

@@ -26,7 +26,7 @@ from dock_interfaces_py.markers import ScenarioMarker
 from dock_sim.bag.writer import OPEN_DIR
 from graph import Graph, NodeProcess, ros_arg
 
-TOOLS = Path(__file__).resolve().parent / 'tools'
+PUBLISHER = [sys.executable, '-m', 'dock_sim.bench.wrench_publisher']
 WRENCH = f'{names.MODEL_NAMESPACES[0]}/{names.WRENCH_TOPIC}'
 SCENARIO = f'/{names.SCENARIO_TOPIC}'
 EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
@@ -74,7 +74,7 @@ def start_recorder(graph: Graph, bag: Path, **params: object) -> NodeProcess:
 
 
 def start_publisher(graph: Graph, *args: str) -> NodeProcess:
-    return graph.start('wrench_publisher', [sys.executable, str(TOOLS / 'wrench_publisher.py'),
+    return graph.start('wrench_publisher', [*PUBLISHER, '--namespace', names.MODEL_NAMESPACES[0],
                                             '--depth', str(WRITER_DEPTH), *args])
 
 
@@ -105,7 +105,7 @@ def split_files(bag: Path) -> list[str]:
 
 
 def assert_numbered(msgs: list[tuple[int, Any]], count: int) -> None:
-    """Messages 0..count-1 of wrench_publisher.py, in order, every field intact."""
+    """Messages 0..count-1 of dock_sim.bench.wrench_publisher, in order, every field intact."""
     assert [int(m.wrench.force.x) for _, m in msgs] == list(range(count))
     for i, (_, m) in enumerate(msgs):
         assert (m.wrench.force.y, m.wrench.torque.z) == (-i / 2, i / 1000)
@@ -171,14 +171,13 @@ def test_statuses_beside_full_speed_streams(graph: Graph, tmp_path: Path) -> Non
     """
     bag = tmp_path / 'bag'
     recorder = start_recorder(graph, bag, split_duration=0.5)
-    tool = [sys.executable, str(TOOLS / 'wrench_publisher.py')]
     streams, statuses = [], []
     for ns in names.MODEL_NAMESPACES:
         name = ns.replace('/', '_')
         streams.append(graph.start(f'stream{name}', [
-            *tool, '--namespace', ns, '--count', str(BURST)]))
+            *PUBLISHER, '--namespace', ns, '--count', str(BURST)]))
         statuses.append(graph.start(f'status{name}', [
-            *tool, '--namespace', ns, '--count', '0', '--status-period', str(STATUS_PERIOD),
+            *PUBLISHER, '--namespace', ns, '--count', '0', '--status-period', str(STATUS_PERIOD),
             '--statuses', str(STATUSES)]))
     graph.wait_until('the publishers to start', lambda: all(
         any('publishing' in ln for ln in p.json_lines()) for p in streams + statuses), 30)

@@ -1,11 +1,11 @@
-"""Benchmark recorder_node against wrench_publisher.py and a bare take loop; prints a table.
+"""Benchmark recorder_node against dock_sim.bench.wrench_publisher and a bare take loop.
 
     ./dev run python tests/tools/bench_recorder.py [--count 50000] [--repeat 2]
 
-Rows: a bare take loop (tests/tools/take_ceiling.py) keeping pace with one publisher, and
-draining a reader queue filled while it held off; then recorder_node with one or two
-publishers. Publishers run at full speed, with the contract's writer depth of 1000 or with a
-writer history as deep as the burst.
+Prints a table. Rows: a bare take loop (dock_sim.bench.take_loop, busy polling) keeping pace
+with one publisher, and draining a reader queue filled while it held off; then recorder_node
+with one or two publishers. Publishers run at full speed, with the contract's writer depth of
+1000 or with a writer history as deep as the burst.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
 
@@ -26,12 +27,11 @@ from graph import Graph, NodeProcess  # noqa: E402
 
 from dock_interfaces_py import names  # noqa: E402
 
-TOOLS = TESTS / 'tools'
 CONTRACT_DEPTH = 1000
 HELD = 5000
 
 
-def last_json(process: NodeProcess, key: str) -> dict[str, float]:
+def last_json(process: NodeProcess, key: str) -> dict[str, Any]:
     lines = [ln for ln in process.json_lines() if key in ln]
     if not lines:
         raise RuntimeError(process.logs())
@@ -40,23 +40,25 @@ def last_json(process: NodeProcess, key: str) -> dict[str, float]:
 
 def publisher(graph: Graph, namespace: str, count: int, depth: int) -> NodeProcess:
     return graph.start(f'pub{namespace.replace("/", "_")}', [
-        sys.executable, str(TOOLS / 'wrench_publisher.py'), '--namespace', namespace,
+        sys.executable, '-m', 'dock_sim.bench.wrench_publisher', '--namespace', namespace,
         '--count', str(count), '--depth', str(depth)])
 
 
 def bare_run(workdir: Path, count: int, depth: int, hold: bool) -> str:
+    namespace = names.MODEL_NAMESPACES[0]
+    topic = f'{namespace}/{names.WRENCH_TOPIC}'
     with Graph(workdir) as graph:
-        argv = [sys.executable, str(TOOLS / 'take_ceiling.py'), '--count', str(count),
-                '--depth', str(max(count, CONTRACT_DEPTH)), '--idle', '2']
-        taker = graph.start('take_ceiling', [*argv, '--hold'] if hold else argv)
-        pub = publisher(graph, names.MODEL_NAMESPACES[0], count, depth)
+        argv = [sys.executable, '-m', 'dock_sim.bench.take_loop', topic, '--count', str(count),
+                '--depth', str(max(count, CONTRACT_DEPTH)), '--idle', '2', '--busy']
+        taker = graph.start('take_loop', [*argv, '--hold'] if hold else argv)
+        pub = publisher(graph, namespace, count, depth)
         pub.wait(120)
         if hold:
             taker.popen.send_signal(signal.SIGUSR1)
         taker.wait(60)
         sent, got = last_json(pub, 'published'), last_json(taker, 'received')
     label = f'bare take, writer depth {depth}' + (', held' if hold else '')
-    return (f'{label:<38}| {got["received"]:>6}/{count} | publisher {sent["rate"]:>6.0f} | '
+    return (f'{label:<38}| {got["received"][topic]:>6}/{count} | publisher {sent["rate"]:>6.0f} | '
             f'taken {got["rate"]:>6.0f} msg/s')
 
 

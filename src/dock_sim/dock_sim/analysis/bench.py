@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from rosbags.typesys.store import Typestore
 
 from dock_interfaces_py import names
 from dock_sim.analysis.bagfile import STORAGE_SUFFIXES, Bag
@@ -65,28 +66,46 @@ def write_bench_bag(path: Path, messages: int, storage: str = 'mcap', seed: int 
     return path
 
 
-def benchmark_decode(messages: int = 1_000_000, storage: str = 'mcap',
-                     workdir: Path | None = None) -> DecodeBench:
-    """Write a bag of `messages` WrenchStamped, read it back, and time both decode paths."""
-    if storage not in STORAGE_SUFFIXES.values():
-        kinds = sorted(STORAGE_SUFFIXES.values())
-        raise ValueError(f'storage {storage!r}: expected one of {kinds}')
+class ReadBack(NamedTuple):
+    """The raw messages of a bench bag as read back, and how long reading took."""
+
+    log_times: list[int]
+    raws: list[bytes]
+    typestore: Typestore  # the bag's, for the reference decoder
+    read_s: float         # open the bag and take every raw message out of rosbags
+
+
+def read_bench_bag(messages: int, storage: str = 'mcap',
+                   workdir: Path | None = None) -> ReadBack:
+    """Write a bench bag of `messages` WrenchStamped in a temporary directory below `workdir`
+    and time reading its raw messages back; the bag is removed afterwards."""
     with tempfile.TemporaryDirectory(dir=workdir, prefix='dock_bench_') as tmp:
         path = write_bench_bag(Path(tmp) / 'bag', messages, storage)
         start = time.perf_counter()
         with Bag(path) as bag:
             log_times, raws = bag.collect([TOPIC])[TOPIC]
             typestore = bag.typestore
-        read = time.perf_counter() - start
-        start = time.perf_counter()
-        fast = decode_wrenches(raws, log_times, TOPIC)
-        fast_s = time.perf_counter() - start
-        start = time.perf_counter()
-        reference = decode_wrenches_reference(raws, log_times, typestore, TOPIC)
-        reference_s = time.perf_counter() - start
+        read_s = time.perf_counter() - start
+    return ReadBack(log_times, raws, typestore, read_s)
+
+
+def benchmark_decode(messages: int = 1_000_000, storage: str = 'mcap',
+                     workdir: Path | None = None) -> DecodeBench:
+    """Write a bag of `messages` WrenchStamped, read it back, and time both decode paths."""
+    if storage not in STORAGE_SUFFIXES.values():
+        kinds = sorted(STORAGE_SUFFIXES.values())
+        raise ValueError(f'storage {storage!r}: expected one of {kinds}')
+    read_back = read_bench_bag(messages, storage, workdir)
+    raws, log_times = read_back.raws, read_back.log_times
+    start = time.perf_counter()
+    fast = decode_wrenches(raws, log_times, TOPIC)
+    fast_s = time.perf_counter() - start
+    start = time.perf_counter()
+    reference = decode_wrenches_reference(raws, log_times, read_back.typestore, TOPIC)
+    reference_s = time.perf_counter() - start
     same = all(np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b  # type: ignore
                for a, b in zip(fast, reference))
-    return DecodeBench(messages, storage, read, fast_s, reference_s, same)
+    return DecodeBench(messages, storage, read_back.read_s, fast_s, reference_s, same)
 
 
 if __name__ == '__main__':

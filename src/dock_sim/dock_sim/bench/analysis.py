@@ -13,14 +13,11 @@ is timed once and reported beside them, untargeted, with the end-to-end rates.
 from __future__ import annotations
 
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
-from dock_sim.analysis.bagfile import Bag
-from dock_sim.analysis.bench import TOPIC, write_bench_bag
+from dock_sim.analysis.bench import TOPIC, read_bench_bag
 from dock_sim.analysis.cdr import decode_wrenches, decode_wrenches_reference
 from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
@@ -40,13 +37,7 @@ def run(options: BenchOptions) -> RowResult:
     fast: list[float] = []
     reference: list[float] = []
     first: dict[str, tuple[object, ...]] = {}  # each decoder's columns, from its first run
-    with tempfile.TemporaryDirectory(prefix='dock_bench_analysis_') as tmp:
-        path = write_bench_bag(Path(tmp) / 'bag', messages, STORAGE)
-        start = time.perf_counter()
-        with Bag(path) as bag:
-            log_times, raws = bag.collect([TOPIC])[TOPIC]
-            typestore = bag.typestore
-        read_s = time.perf_counter() - start
+    log_times, raws, typestore, read_s = read_bench_bag(messages, STORAGE)
     if len(raws) != messages:
         raise BenchError(f'bench row {ROW!r}: the bag holds {len(raws)} of {messages} messages')
     for repeat in range(repeats):

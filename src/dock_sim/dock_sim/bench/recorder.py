@@ -1,6 +1,6 @@
 """The recorder row: the highest WrenchStamped rate recorder_node records with zero loss.
 
-A publisher process (`dock_sim.bench.wrench_publisher`, from tests/tools/wrench_publisher.py)
+A publisher process (`dock_sim.bench.wrench_publisher`, also the recorder tests' publisher)
 sends numbered WrenchStamped flat out on the contract's reliable KEEP_ALL dock/wrench, which is
 flow control: past the histories' few thousand samples it publishes only as fast as its one
 reader takes. The rate is end to end: the messages over the time from just before the first
@@ -11,8 +11,7 @@ the reader queue (Fast DDS keeps 5,000 samples), 5 % of a measurement. With reco
 as the reader, on its own ROS domain, that is the measured side, provided the bag holds every
 message (recorder_node is stopped with SIGINT after the publisher saw every message
 acknowledged; the messages in the bag are counted, not its metadata). The same publisher
-against a bare take loop
-(`dock_sim.bench.take_loop`, from tests/tools/take_ceiling.py) that takes the same way
+against a bare take loop (`dock_sim.bench.take_loop`) that takes the same way
 recorder_node does, pausing 1 ms when it finds nothing, but writes nothing, is the ceiling (a):
 what a Python reader of this QoS reaches on this machine. The ceiling (b), not targeted, is
 rosbags' `Writer.write` alone in this process: the same raw messages into an mcap bag, the

@@ -1,12 +1,15 @@
 """A bare take loop: raw messages straight from subscription handles, written nowhere.
 
     python -m dock_sim.bench.take_loop TOPIC [TOPIC ...] [--count N] [--idle S] [--busy]
+        [--hold] [--depth N]
     python -m dock_sim.bench.take_loop TOPIC [TOPIC ...] --bursts
 
-From tests/tools/take_ceiling.py (the recorder's ceiling). Each topic is a dock stream
-(dock/wrench or dock/state, in any namespace) subscribed with the contract's QoS, reliable
-KEEP_ALL, so this reader is one the writer waits for. It prints `{"ready": true}` once
-subscribed, then:
+The subscriber of the physics_node and recorder bench rows and of tests/tools/bench_recorder.py.
+Each topic is a dock stream (dock/wrench or dock/state, in any namespace) subscribed with the
+contract's QoS, reliable KEEP_ALL, so this reader is one the writer waits for. It prints
+`{"ready": true}` once subscribed; with `--hold`, it then takes nothing until SIGUSR1 (or
+`--timeout` s), so that the reader queue fills and the rate is how fast a full queue drains,
+not the publisher's. Then:
 
 - by default, one JSON line once the first topic has `--count` messages, or `--idle` seconds
   passed without a message after the first (`--timeout` s before the first);
@@ -32,6 +35,7 @@ import signal
 import sys
 import time
 from contextlib import ExitStack
+from dataclasses import replace
 from typing import Any
 
 BATCH = 250               # messages taken from one subscription before the next
@@ -48,10 +52,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--idle', type=float, default=2.0,
                         help='seconds without a message that end a burst')
     parser.add_argument('--timeout', type=float, default=60.0,
-                        help='seconds to wait for the first message')
+                        help='seconds to wait for the first message (with --hold, for SIGUSR1)')
     parser.add_argument('--bursts', action='store_true',
                         help='one line per burst until SIGINT or SIGTERM')
     parser.add_argument('--busy', action='store_true', help='poll without pausing')
+    parser.add_argument('--hold', action='store_true',
+                        help='take nothing until SIGUSR1: the reader queue fills meanwhile')
+    parser.add_argument('--depth', type=int, default=None,
+                        help="reader history depth of every topic (default: the contract's)")
     opts = parser.parse_args(argv)
 
     import rclpy
@@ -65,13 +73,22 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, lambda signum, _: stop.append(signum))
     signal.signal(signal.SIGTERM, lambda signum, _: stop.append(signum))
+    released: list[int] = []
+    if opts.hold:
+        signal.signal(signal.SIGUSR1, lambda signum, _: released.append(signum))
     node = Node('bench_take_loop')
     subs = []
     for topic in opts.topics:
         msg_type, qos = _stream(topic)
+        if opts.depth is not None:
+            qos = replace(qos, depth=opts.depth)
         sub = node.create_subscription(msg_type, topic, _never, qos_profile(qos), raw=True)
         subs.append((topic, sub.handle, msg_type))
     print(json.dumps({'ready': True}), flush=True)
+    if opts.hold:
+        hold_until = time.monotonic() + opts.timeout
+        while not released and not stop and time.monotonic() < hold_until:
+            time.sleep(0.01)
 
     context = node.context.handle
     assert context is not None
@@ -162,7 +179,7 @@ def _report(received: dict[str, int], first_source: int, last_source: int,
         'last_source_ns': last_source,
         'source_seconds': source_s,   # first to last publication of the first topic
         'source_rate': (n - 1) / source_s if n > 1 and source_s > 0 else 0.0,
-        'seconds': take_s,            # first to last take, as take_ceiling.py timed it
+        'seconds': take_s,            # first to last take
         'rate': (n - 1) / take_s if n > 1 and take_s > 0 else 0.0,
         'last_received_ns': last_received,
     }), flush=True)
