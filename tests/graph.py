@@ -16,8 +16,6 @@ module is a topic echo:
 from __future__ import annotations
 
 import argparse
-import array
-import importlib
 import itertools
 import json
 import os
@@ -42,6 +40,7 @@ from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import qos_profile
 from dock_sim import launch
 from dock_sim.launch import OFF_HOST_DISCOVERY
+from dock_sim.nodes.introspection import contract_topic, interface_class, to_plain
 
 ROOT = Path(__file__).resolve().parents[1]
 PLATFORM_YAML = ROOT / 'config' / 'platform.yaml'
@@ -71,27 +70,12 @@ def ros_arg(value: object) -> str:
     return str(value)
 
 
-def message_to_plain(msg: Any) -> Any:
-    """A message as JSON-ready dicts and lists (what `ros2 topic echo` shows)."""
-    if hasattr(msg, 'get_fields_and_field_types'):
-        return {f: message_to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
-    if isinstance(msg, bytes):  # byte and octet fields, e.g. DiagnosticStatus.level
-        return msg[0] if len(msg) == 1 else list(msg)
-    if isinstance(msg, array.array) or hasattr(msg, 'tolist'):  # numpy arrays and scalars
-        return msg.tolist()
-    if isinstance(msg, (list, tuple)):
-        return [message_to_plain(v) for v in msg]
-    return msg
-
-
 def topic_spec(topic: str) -> tuple[type, Any]:
-    """Message class and QoS of a dock topic, also when it sits in a namespace."""
-    for name, type_name in names.TOPIC_TYPES.items():
-        if topic == name or topic.endswith('/' + name.lstrip('/')):
-            package, _, cls = type_name.split('/')
-            msg_type = getattr(importlib.import_module(f'{package}.msg'), cls)
-            return msg_type, qos_profile(TOPIC_QOS[name])
-    raise GraphError(f'{topic}: not a dock topic ({", ".join(names.TOPIC_TYPES)})')
+    """Message class and contract QoS of a dock topic, also when it sits in a namespace."""
+    contract = contract_topic(topic)
+    if contract is None:
+        raise GraphError(f'{topic}: not a dock topic ({", ".join(names.TOPIC_TYPES)})')
+    return interface_class(names.TOPIC_TYPES[contract]), qos_profile(TOPIC_QOS[contract])
 
 
 def messages(lines: Sequence[dict[str, Any]], *topics: str) -> list[dict[str, Any]]:
@@ -190,7 +174,7 @@ class Client:
         msg_type, qos = topic_spec(topic)
         received: list[dict[str, Any]] = []
         self.node.create_subscription(msg_type, topic,
-                                      lambda m: received.append(message_to_plain(m)), qos)
+                                      lambda m: received.append(to_plain(m)), qos)
         return received
 
     def trigger(self, service: str, timeout: float = 10.0) -> Trigger.Response:
@@ -404,7 +388,7 @@ def echo_main(argv: Sequence[str]) -> int:
     def emit(topic: str, msg: Any) -> None:
         nonlocal count
         count += 1
-        out.write(json.dumps({'topic': topic, 'msg': message_to_plain(msg)}) + '\n')
+        out.write(json.dumps({'topic': topic, 'msg': to_plain(msg)}) + '\n')
 
     subs = []
     for topic in args.topics:

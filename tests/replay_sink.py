@@ -10,7 +10,7 @@ import time
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dock_sim.nodes.replay_node import message_class
+from dock_sim.nodes.introspection import interface_class
 
 LINGER = 0.5  # s to keep listening after the expected count, so extra messages would show
 
@@ -30,7 +30,7 @@ def main() -> int:
             durability=DurabilityPolicy.TRANSIENT_LOCAL if topic['transient_local']
             else DurabilityPolicy.VOLATILE)
         subs[topic['name']] = node.create_subscription(
-            message_class(topic['type']), topic['name'], lambda _: None, qos, raw=True)
+            interface_class(topic['type']), topic['name'], lambda _: None, qos, raw=True)
     expected = {t['name']: t['count'] for t in spec['topics']}
     received: dict[str, list[bytes]] = {name: [] for name in subs}
     print('ready', flush=True)

@@ -20,6 +20,10 @@ VERBS: dict[str, tuple[str, str]] = {
     'params': ('params', 'print every parameter of the graph as a Markdown table'),
     'bench': ('bench', 'measure the core against bare pybullet; writes bench/results.json'),
     'sweep': ('sweep', 'run a grid or Monte Carlo dispersion sweep over the docking envelope'),
+    # ros2cli is not on PyPI: its topic, param and service verbs for a pip-only machine.
+    'topic': ('topic', 'list, echo or measure the rate of topics on the running graph'),
+    'param': ('param', 'list, get, set, describe or dump the parameters of a running node'),
+    'service': ('service', 'list or call the services on the running graph'),
 }
 
 EXIT_USAGE = 2

@@ -42,6 +42,11 @@ class JournalError(SweepError):
     """A sweep journal cannot be resumed: another spec wrote it, or it is corrupt or in use."""
 
 
+class GraphError(DockSimError):
+    """A request to the live ROS graph failed: no such topic, node or service, an interface
+    type not installed, or no answer in time; the message names what."""
+
+
 class BenchError(DockSimError):
     """A benchmark cannot run or gave no usable number; the message names the row."""
 

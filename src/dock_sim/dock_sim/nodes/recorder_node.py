@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import time
 from contextlib import ExitStack
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -31,12 +30,13 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from dock_interfaces_py import names
 from dock_interfaces_py.errors import ParameterValueError
 from dock_interfaces_py.params import RECORDER_NODE_PARAMS, ParamType, Value
-from dock_interfaces_py.qos import Durability, History, QosSpec, Reliability, TOPIC_QOS
+from dock_interfaces_py.qos import Durability, Reliability
 from dock_interfaces_py.ros import descriptor, qos_profile, ros_default
 from dock_sim.bag import metadata
 from dock_sim.bag.background import Batch, BackgroundWriter
 from dock_sim.bag.writer import TopicSpec, prepare_output
-from dock_sim.errors import BagError
+from dock_sim.errors import BagError, GraphError
+from dock_sim.nodes.introspection import contract_topic, interface_class, subscription_qos
 
 # The recorder's reader queues: the contract's reliability and durability, but deeper than the
 # publishers' 1000. DDS fills them from its own threads, so they hold what the Python take loop
@@ -275,7 +275,7 @@ class RecorderNode(Node):
     def _wants(self, topic: str) -> bool:
         if self._wanted:
             return topic in self._wanted
-        return _dock_topic(topic) is not None
+        return contract_topic(topic) is not None
 
     def _discover(self) -> None:
         for topic, _types in self.get_topic_names_and_types():
@@ -290,7 +290,7 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, publishers: list[TopicEndpointInfo]) -> None:
         log = self.get_logger()
         msgtypes = sorted({p.topic_type for p in publishers})
-        contract = _dock_topic(topic)
+        contract = contract_topic(topic)
         if len(msgtypes) != 1:
             log.error(f'{topic}: publishers disagree on the type ({", ".join(msgtypes)}); '
                       'not recorded')
@@ -301,13 +301,12 @@ class RecorderNode(Node):
                       'not recorded')
             return
         try:
-            msg_class = _message_class(msgtype)
-        except (ImportError, AttributeError, ValueError):
-            log.error(f'{topic}: message type {msgtype} is not installed; not recorded')
+            msg_class = interface_class(msgtype)
+        except GraphError as err:
+            log.error(f'{err}; {topic} not recorded')
             return
         offered = tuple(bag_qos(p.qos_profile) for p in publishers)
-        spec = TOPIC_QOS[contract] if contract is not None else _adapted_qos(publishers)
-        spec = replace(spec, history=History.KEEP_LAST, depth=max(spec.depth, READER_DEPTH))
+        spec = subscription_qos(topic, publishers, READER_DEPTH)
         node = self._events_node if spec.durability is Durability.TRANSIENT_LOCAL else self
         subscription = node.create_subscription(
             msg_class, topic, _never_called, qos_profile(spec), raw=True,
@@ -408,31 +407,6 @@ class RecorderNode(Node):
             for handle in handles:
                 wait_set.add_subscription(handle)
             wait_set.wait(timeout_ns)
-
-
-def _dock_topic(topic: str) -> str | None:
-    """The contract name (`dock/wrench`, `/clock`, ...) a graph topic is, in any namespace."""
-    for name in names.TOPIC_TYPES:
-        if topic == name if name.startswith('/') else topic.endswith('/' + name):
-            return name
-    return None
-
-
-def _message_class(msgtype: str) -> type:
-    package, kind, name = msgtype.split('/')
-    module = importlib.import_module(f'{package}.{kind}')
-    cls: type = getattr(module, name)
-    return cls
-
-
-def _adapted_qos(publishers: list[TopicEndpointInfo]) -> QosSpec:
-    """For a topic outside the contract: reliable and latched only if every publisher is."""
-    profiles = [p.qos_profile for p in publishers]
-    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-    return QosSpec(Reliability.RELIABLE if reliable else Reliability.BEST_EFFORT,
-                   Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE,
-                   History.KEEP_LAST, READER_DEPTH)
 
 
 def bag_qos(profile: QoSProfile) -> Qos:

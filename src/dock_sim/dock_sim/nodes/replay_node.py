@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import math
 import sys
 import time
@@ -18,26 +17,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosReliability, QosTime
 
 from dock_sim.analysis.bagfile import Bag, BagTopic
-from dock_sim.errors import BagError, ConfigError
+from dock_sim.errors import BagError, ConfigError, GraphError
+from dock_sim.nodes.introspection import interface_class
 
 NODE_NAME = 'replay_node'
 # rosbag2 writes an unset deadline / lifespan / lease as this "infinite" duration.
 _INFINITE_SEC = 9223372036
 _SLEEP_SLICE = 0.05        # s: longest sleep between checks for shutdown
 _ACK_TIMEOUT = 5.0         # s: how long reliable publishers may take to deliver at the end
-
-
-def message_class(msgtype: str) -> type:
-    """The rclpy message class of 'pkg/msg/Name'.
-
-    Raises:
-        BagError: the type is not installed here.
-    """
-    package, _, name = msgtype.rpartition('/')
-    try:
-        return getattr(importlib.import_module(package.replace('/', '.')), name)  # type: ignore
-    except (ImportError, AttributeError, ValueError):
-        raise BagError(f'message type {msgtype} is not installed; cannot replay it') from None
 
 
 def _duration(value: QosTime) -> Duration | None:
@@ -81,7 +68,7 @@ class ReplayNode(Node):
         self._pubs: dict[str, Publisher] = {}
         for topic in topics:
             self._pubs[topic.name] = self.create_publisher(
-                message_class(topic.msgtype), topic.name, publisher_qos(topic.qos))
+                interface_class(topic.msgtype), topic.name, publisher_qos(topic.qos))
 
     def wait_for_subscribers(self, timeout: float) -> bool:
         """Wait until every publisher has matched a subscription, at most `timeout` s."""
@@ -147,7 +134,10 @@ def replay(bag_path: Path | str, *, rate: float = 1.0, topics: Collection[str] =
                            f'{", ".join(sorted(recorded))}')
         chosen = [recorded[t] for t in (topics or sorted(recorded))]
         for topic in chosen:
-            message_class(topic.msgtype)  # an unknown type fails before touching the graph
+            try:  # an unknown type fails before touching the graph
+                interface_class(topic.msgtype)
+            except GraphError as err:
+                raise BagError(f'{bag.path}: {topic.name}: {err}; cannot replay it') from None
         rclpy.init(args=[sys.argv[0], '--ros-args', *ros_args] if ros_args else [sys.argv[0]])
         node = None
         count = 0
