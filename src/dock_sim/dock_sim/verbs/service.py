@@ -5,20 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-SERVICE_TIMEOUT_S = 10.0
+from dock_sim.verbs.topic import add_list_parser
 
-# There is no ros2 daemon to remember the graph, so each listing discovers it anew. Without
-# multicast on the loopback interface, Fast DDS finds the other participants through its
-# periodic unicast announcements, which on this kind of machine took up to about 2 s.
-LIST_SPIN_TIME_S = 3.0
+SERVICE_TIMEOUT_S = 10.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    listing = sub.add_parser('list', help='print the services on the graph')
-    listing.add_argument('-t', '--show-types', action='store_true', help='with their types')
-    listing.add_argument('--spin-time', type=float, default=LIST_SPIN_TIME_S, metavar='S',
-                         help='how long to discover the graph first (default 3 s)')
+    add_list_parser(sub, 'services')
     call = sub.add_parser('call', help='call a service and print the response (exit 1 if it '
                                        'answers success: false)')
     call.add_argument('service', metavar='SERVICE', help='e.g. /equivalent/physics_node/start')

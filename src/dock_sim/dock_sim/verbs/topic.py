@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 DISCOVERY_TIMEOUT_S = 10.0
 
@@ -13,12 +14,17 @@ DISCOVERY_TIMEOUT_S = 10.0
 LIST_SPIN_TIME_S = 3.0
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    listing = sub.add_parser('list', help='print the topics on the graph')
+def add_list_parser(sub: Any, what: str) -> None:
+    """The `list` command of `topic` and `service`."""
+    listing = sub.add_parser('list', help=f'print the {what} on the graph')
     listing.add_argument('-t', '--show-types', action='store_true', help='with their types')
     listing.add_argument('--spin-time', type=float, default=LIST_SPIN_TIME_S, metavar='S',
                          help='how long to discover the graph first (default 3 s)')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    add_list_parser(sub, 'topics')
     echo = sub.add_parser('echo', help='print the messages of a topic as YAML')
     echo.add_argument('topic', metavar='TOPIC')
     echo.add_argument('--once', action='store_true', help='print one message and exit')
