@@ -26,6 +26,8 @@
 
     # Initial conditions: TABLE II case 1; scenarios.yaml holds both cases.
     relative_velocity: 0.4
+    lateral_velocity: 0.0        # along y, the axis of lateral_offset
+    roll_deg: 0.0                # R = Rz(yaw) Ry(pitch) Rx(roll): roll spins the ring on its axis
     pitch_deg: 0.0
     yaw_deg: 0.0
     lateral_offset: 0.0

@@ -25,7 +25,8 @@ def test_simulate_json_and_series(tmp_path: Path) -> None:
     assert done.returncode == 1  # half a second is not enough to settle: reported as failed
     doc = json.loads(out.read_text())
     for key in ('model', 'chaser_mass_kg', 'target_mass_kg', 'equivalent_mass_kg',
-                'relative_velocity_mps', 'pitch_deg', 'duration_s', 'time_step_s', 'captured',
+                'relative_velocity_mps', 'lateral_velocity_mps', 'roll_deg', 'pitch_deg',
+                'yaw_deg', 'lateral_offset_m', 'duration_s', 'time_step_s', 'captured',
                 'peak_force_n', 'dissipated_energy_j', 'expected_dissipated_energy_j',
                 'momentum_initial_kgmps', 'momentum_final_kgmps', 'final_relative_speed_mps',
                 'common_velocity_mps', 'steps', 'wall_time_s'):

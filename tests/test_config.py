@@ -14,7 +14,7 @@ from dock_interfaces_py.errors import ParameterValueError
 from dock_sim.core.config import (SimConfig, default_config_dir, load_params_file,
                                   load_sim_config)
 from dock_sim.errors import ConfigError
-from dock_sim.core.scenarios import load_scenarios
+from dock_sim.core.scenarios import load_scenarios, parse_scenarios
 
 
 def test_shipped_platform_file_matches_the_spec_defaults() -> None:
@@ -65,6 +65,13 @@ def test_bad_params_files_name_the_problem(tmp_path: Path, text: str, fragment: 
     ('target.mass', 0.0),
     ('pitch_deg', 200.0),
     ('pitch_deg', -90.5),
+    ('roll_deg', 30.5),
+    ('roll_deg', float('-inf')),
+    ('roll_deg', 5),                      # an integer for a double
+    ('lateral_velocity', 0.6),
+    ('lateral_velocity', -0.51),
+    ('lateral_velocity', float('nan')),
+    ('lateral_velocity', '0.1'),
     ('ring.polygons', 2),
     ('ring.polygons', 3.0),               # a double for an integer
     ('time_step', 15),                    # an integer for a double, as rclpy rejects it
@@ -84,6 +91,27 @@ def test_invalid_values_are_rejected_with_the_range(name: str, value: object) ->
         assert 'allowed' in message
 
 
+@pytest.mark.parametrize(('name', 'value', 'allowed'), [
+    ('lateral_velocity', 0.6, 'allowed: a double in [-0.5, 0.5] m/s'),
+    ('roll_deg', -31.0, 'allowed: a double in [-30, 30] deg'),
+])
+def test_new_initial_conditions_name_their_range(name: str, value: float, allowed: str) -> None:
+    with pytest.raises(ParameterValueError) as info:
+        SimConfig.from_params({name: value})
+    assert str(info.value) == f'{name}: {value!r} (double) rejected; {allowed}'
+
+
+def test_lateral_rate_and_roll_travel_in_scenarios_and_params_files(tmp_path: Path) -> None:
+    scenario = parse_scenarios({'scenario_names': ('drift',), 'drift.lateral_velocity': 0.1,
+                                'drift.roll_deg': 5.0})[0]
+    assert scenario.as_dict() == {'lateral_velocity': 0.1, 'roll_deg': 5.0}
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    lateral_velocity: -0.04\n'
+                    '    roll_deg: 4.0\n')
+    initial = load_sim_config([path]).initial
+    assert (initial.lateral_velocity, initial.roll_deg) == (-0.04, 4.0)
+
+
 def test_cross_field_checks_name_the_parameter() -> None:
     with pytest.raises(ParameterValueError, match=r'^ring\.mass:'):
         SimConfig.from_params({'ring.mass': 900.0, 'target.mass': 1000.0})
@@ -92,7 +120,8 @@ def test_cross_field_checks_name_the_parameter() -> None:
 
 
 def test_round_trip_through_params() -> None:
-    config = SimConfig.from_params({'pitch_deg': 10.0, 'model': 'two_body'})
+    config = SimConfig.from_params({'pitch_deg': 10.0, 'model': 'two_body', 'roll_deg': -4.0,
+                                    'lateral_velocity': 0.1})
     assert SimConfig.from_params(config.to_params()) == config
     assert set(config.to_params()) == set(specs.CORE_SPECS)
 

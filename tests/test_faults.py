@@ -42,7 +42,7 @@ from dock_interfaces_py.markers import ScenarioMarker
 from dock_sim import cli, launch
 from dock_sim.core.config import SimConfig, load_sim_config
 from dock_sim.errors import ConfigError
-from graph import Client, Graph, NodeProcess, reserve_domain
+from graph import Client, Graph, NodeProcess, idle_physics, reserve_domain
 
 ROOT = Path(__file__).resolve().parents[1]
 PHYSICS = '/physics_node'
@@ -92,6 +92,10 @@ MATRIX = [
     bad('pitch_deg', -91.0, '-91', id='pitch-below-minus-90'),
     bad('pitch_deg', 180.0, '180', id='pitch-180'),
     bad('yaw_deg', NAN, 'NaN', id='yaw-nan'),
+    bad('roll_deg', 30.5, '30.5', id='roll-past-30'),
+    bad('roll_deg', -INF, '-inf', id='roll-minus-inf'),
+    bad('lateral_velocity', 0.6, '0.6', id='lateral-rate-past-range'),
+    bad('lateral_velocity', NAN, 'nan', id='lateral-rate-nan'),
     bad('ring.polygons', 2, '2', id='polygons-2'),
     bad('ring.polygons', 0, '0', id='polygons-0'),
     bad('ring.polygons', -300, '-300', id='polygons-negative'),
@@ -134,6 +138,7 @@ NODE_ONLY = [
     bad('pitch_deg', UNSET, None, 'None (not set) rejected; allowed: a double in',
         id='not-set'),
     bad('relative_velocity', 1, None, id='integer-for-double'),  # as rclpy: 1 is not 1.0
+    bad('roll_deg', 5, None, id='integer-for-roll'),
     bad('chaser.inertia', [1, 2, 3], None, id='integer-array'),
     bad('chaser.inertia', ['a', 'b', 'c'], None, id='string-array'),
     bad('chaser.inertia', [True, False, True], None, id='bool-array'),
@@ -160,7 +165,8 @@ CLI_ONLY = [
 # A valid value, different from platform.yaml's, for the request that follows each rejection.
 VALID: dict[str, object] = {
     'chaser.mass': 9000.0, 'target.mass': 9000.0, 'ring.mass': 50.0, 'pitch_deg': 5.0,
-    'yaw_deg': -5.0, 'ring.polygons': 100, 'contact.stiffness': 2.0e6, 'buffer.damping': 1000.0,
+    'yaw_deg': -5.0, 'roll_deg': 3.0, 'lateral_velocity': 0.05, 'ring.polygons': 100,
+    'contact.stiffness': 2.0e6, 'buffer.damping': 1000.0,
     'time_step': 0.0005, 'duration': 0.4, 'relative_velocity': 0.3,
     'chaser.inertia': [8000.0, 60000.0, 60000.0], 'target.inertia': [12000.0, 80000.0, 80000.0],
     'ring.face_width': 0.1, 'publish_rate': 500.0, 'real_time_factor': 2.0,
@@ -227,19 +233,12 @@ class Physics(NamedTuple):
 @pytest.fixture(scope='module')
 def physics(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Physics]:
     """One physics node for the whole matrix, and a subscriber to its status and wrench."""
-    g = Graph(tmp_path_factory.mktemp('physics'))
-    try:
-        node = g.physics_node(duration=SHORT, real_time_factor=0.0)
-        client = g.client()
-        status = client.subscribe('/' + names.STATUS_TOPIC)
-        wrench = client.subscribe('/' + names.WRENCH_TOPIC)
-        g.wait_until('the idle status', lambda: any(s['message'] == 'idle' for s in status),
-                     STARTUP, client)
-        params = Params(client, PHYSICS)
-        yield Physics(g, node, client, params, params.get(list(NODE_SPECS)), status, wrench)
-    finally:
-        g.close()
-    assert g.leftovers() == []
+    wrench = '/' + names.WRENCH_TOPIC
+    with idle_physics(tmp_path_factory.mktemp('physics'), STARTUP, wrench, duration=SHORT,
+                      real_time_factor=0.0) as idle:
+        params = Params(idle.client, PHYSICS)
+        yield Physics(idle.graph, idle.node, idle.client, params, params.get(list(NODE_SPECS)),
+                      idle.status, idle.received[wrench])
 
 
 @pytest.mark.parametrize('case', MATRIX + NODE_ONLY)

@@ -170,3 +170,92 @@ def test_wrench_frame_and_sign() -> None:
     assert axial.max() > 1000.0
     assert np.abs(result.series.force[:, 1:]).max() < 1e-6 * axial.max()
     assert np.abs(result.series.torque).max() < 1e-6 * axial.max()
+
+
+def test_rotation_rpy_is_urdf_rpy_and_roll_turns_the_ring_about_its_axis() -> None:
+    roll, pitch, yaw = (math.radians(a) for a in (20.0, 10.0, -4.0))
+    r = geometry.rotation_rpy(roll, pitch, yaw)
+    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-15)
+    assert np.linalg.det(r) == pytest.approx(1.0, rel=1e-15)
+    # Roll alone is right-handed about +x: the y axis turns towards +z.
+    np.testing.assert_allclose(geometry.rotation_rpy(roll, 0.0, 0.0) @ [0.0, 1.0, 0.0],
+                               [0.0, math.cos(roll), math.sin(roll)], atol=1e-15)
+    # Fixed axes x, y, z (URDF rpy), which is roll first about the body's own x axis...
+    np.testing.assert_allclose(
+        r, geometry.rotation_rpy(0.0, 0.0, yaw) @ geometry.rotation_rpy(0.0, pitch, 0.0)
+        @ geometry.rotation_rpy(roll, 0.0, 0.0), atol=1e-15)
+    # ...so the ring axis (body x) is where pitch and yaw alone put it.
+    np.testing.assert_allclose(r[:, 0], geometry.rotation_rpy(0.0, pitch, yaw)[:, 0],
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize('model', ['equivalent', 'two_body'])
+def test_lateral_velocity_alone_drifts_the_chaser_at_v_t(model: str) -> None:
+    # 1 m of gap closes in 2.5 s at 0.4 m/s: no contact within 1 s, so no force acts.
+    lateral, closing, v2 = 0.1, 0.4, -0.05
+    result = simulate(**{'model': model, 'lateral_velocity': lateral,
+                         'relative_velocity': closing, 'target.velocity': v2,
+                         'initial_gap': 1.0, 'duration': 1.0})
+    assert result.reason == 'no contact within duration' and result.peak_force == 0.0
+    series = result.series
+    assert series is not None
+    drift = series.chaser_position - series.chaser_position[0]
+    # A force-free body is integrated exactly but for rounding (1000 steps of ~1e-16 m).
+    np.testing.assert_allclose(drift[:, 1], lateral * series.time, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(drift[:, 2], 0.0, rtol=0.0, atol=1e-9)
+    # The lateral rate is relative to the target, which moves along x only (two_body).
+    v_x = v2 + closing if model == 'two_body' else closing
+    np.testing.assert_allclose(drift[:, 0], v_x * series.time, rtol=0.0, atol=1e-9)
+    np.testing.assert_array_equal(series.chaser_velocity[:, 1], lateral)
+
+
+@pytest.mark.parametrize('model', ['equivalent', 'two_body'])
+def test_lateral_rate_enters_eq6_as_a_vector(model: str) -> None:
+    m1, m2, closing, lateral, v2 = 8082.0, 8000.0, 0.12, 0.08, -0.05
+    params = {'model': model, 'relative_velocity': closing, 'lateral_velocity': lateral,
+              'target.velocity': v2}
+    expected = equations.dissipated_energy_vector(m1, (v2 + closing, lateral, 0.0), m2,
+                                                  (v2, 0.0, 0.0))
+    assert expected == pytest.approx(equations.equivalent_energy(
+        equations.equivalent_mass(m1, m2), math.hypot(closing, lateral)), rel=1e-12)
+    with Simulation(SimConfig.from_params(params)) as sim:
+        chaser = sim.platform.states()[0]
+        assert sim.expected_dissipated_energy == pytest.approx(expected, rel=1e-12)
+        if model == 'two_body':
+            np.testing.assert_allclose(chaser.velocity, [v2 + closing, lateral, 0.0],
+                                       atol=1e-15)
+            # Eq (6): what the pair holds beyond the kinetic energy of its centre of mass.
+            p = sim.initial_momentum
+            beyond = sim.initial_energy - float(p @ p) / (2.0 * (m1 + m2))
+            assert beyond == pytest.approx(expected, rel=1e-9)
+        else:
+            np.testing.assert_allclose(chaser.velocity, [closing, lateral, 0.0], atol=1e-15)
+            assert sim.initial_energy == pytest.approx(expected, rel=1e-12)
+    # Eq (6) is translation only: an initial pitch rate adds kinetic energy, not to A.
+    with Simulation(SimConfig.from_params({**params, 'pitch_rate_deg_s': 0.6})) as spun:
+        assert spun.expected_dissipated_energy == sim.expected_dissipated_energy
+        assert spun.initial_energy > sim.initial_energy
+
+
+@pytest.mark.parametrize('model', ['equivalent', 'two_body'])
+def test_roll_about_the_ring_axis_leaves_table2_case1_unchanged(model: str) -> None:
+    """At pitch 0 roll changes nothing but rounding; with pitch it moves the peak a little.
+
+    Roll turns the chaser ring about its own axis, so at pitch 0 every one of the 300
+    polygon vertices keeps its axial depth: all of them still touch the face at the same
+    step, the three latches still bear together, and the in-plane lever arms still sum to
+    zero over the polygon. The peak agrees to rounding (measured: to the last bit), hence
+    rel 1e-9. At pitch 10 deg, roll moves which vertex touches first (the polygon's lowest
+    point shifts by micrometres) and where the latches sit against the tilt (capture 6 ms
+    sooner at -30 deg): measured, the peak moves by under 0.04 %, so the bound is 0.1 %.
+    """
+    level = simulate(model=model, duration=1.0)
+    pitched = simulate(model=model, pitch_deg=10.0, duration=1.0)
+    for roll in (17.0, -30.0):
+        rolled = simulate(model=model, roll_deg=roll, duration=1.0)
+        assert rolled.peak_force == pytest.approx(level.peak_force, rel=1e-9)
+        assert (rolled.peak_force_time, rolled.capture_time) == (level.peak_force_time,
+                                                                 level.capture_time)
+        rolled_pitched = simulate(model=model, roll_deg=roll, pitch_deg=10.0, duration=1.0)
+        change = abs(rolled_pitched.peak_force / pitched.peak_force - 1.0)
+        assert 0.0 < change < 1e-3

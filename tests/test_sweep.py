@@ -100,15 +100,22 @@ def test_example_specs_expand(root: Path) -> None:
     apas = load_spec(root / 'config' / 'sweeps' / 'apas.yaml')
     idss = load_spec(root / 'config' / 'sweeps' / 'idss.yaml')
     table2 = load_spec(root / 'config' / 'sweeps' / 'table2.yaml')
-    for spec, v, lateral, angle, rate in ((apas, (0.08, 0.18), 0.16, 3.0, 0.6),
-                                          (idss, (0.05, 0.10), 0.10, 4.0, 0.2)):
+    # REFERENCE.md section 3: closing rate, lateral misalignment, lateral rate, pitch/yaw,
+    # roll, angular rates.
+    for spec, v, lateral, lateral_rate, angle, roll, rate in (
+            (apas, (0.08, 0.18), 0.16, 0.10, 3.0, 5.0, 0.6),
+            (idss, (0.05, 0.10), 0.10, 0.04, 4.0, 4.0, 0.2)):
         assert len(spec.cases) == 64
         for case in spec.cases:
             p = case.params_dict()
             assert v[0] <= p['relative_velocity'] <= v[1]
             assert abs(p['lateral_offset']) <= lateral
+            assert abs(p['lateral_velocity']) <= lateral_rate
             assert abs(p['pitch_deg']) <= angle and abs(p['yaw_deg']) <= angle
+            assert abs(p['roll_deg']) <= roll
             assert abs(p['pitch_rate_deg_s']) <= rate and abs(p['yaw_rate_deg_s']) <= rate
+        # Dispersed, not left at their defaults.
+        assert {'lateral_velocity', 'roll_deg'} <= set(spec.input_names)
     assert [(c.params_dict()['pitch_deg'], c.params_dict()['model'],
              c.params_dict()['relative_velocity']) for c in table2.cases] == [
         (0.0, 'equivalent', 0.4), (0.0, 'two_body', 0.4), (10.0, 'equivalent', 0.4),
@@ -276,6 +283,13 @@ def test_a_case_that_raises_is_a_failed_row(monkeypatch: pytest.MonkeyPatch) -> 
     assert 'peak_force_n' not in row
 
 
+def test_every_row_reports_lateral_rate_and_roll_so_they_can_be_plotted_unswept() -> None:
+    spec = parse_spec({**SMALL, 'plot_axes': ['lateral_velocity', 'roll_deg']})
+    assert spec.plot_axes == ('lateral_velocity', 'roll_deg')
+    row = run_case(spec.cases[0])
+    assert (row['lateral_velocity_mps'], row['roll_deg']) == (0.0, 0.0)
+
+
 # --- errors ---------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(('doc', 'expected'), [
@@ -300,8 +314,9 @@ def test_a_case_that_raises_is_a_failed_row(monkeypatch: pytest.MonkeyPatch) -> 
     # Consistency across parameters is checked per case, naming it.
     ({**SMALL, 'axes': {MASS_RATIO: {'min': 0.001, 'max': 0.002}}},
      'case 0 (mass_ratio='),
-    ({**SMALL, 'plot_axes': ['relative_velocity', 'roll_deg']},
-     "plot_axes: 'roll_deg' rejected"),
+    # A plot axis must be swept or reported by every row; contact.stiffness is neither.
+    ({**SMALL, 'plot_axes': ['relative_velocity', 'contact.stiffness']},
+     "plot_axes: 'contact.stiffness' rejected"),
 ])
 def test_bad_spec_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                          doc: dict[str, object], expected: str) -> None:

@@ -1,8 +1,11 @@
 # APAS-like docking envelope, Monte Carlo: dock-sim sweep config/sweeps/apas.yaml --out sweeps/apas
 # Envelope: SAST APAS-type docking mechanism product sheet (REFERENCE.md section 3): axial
-# closing rate 0.08-0.18 m/s, lateral misalignment <= 0.16 m, pitch/yaw <= 3 deg, angular rates
-# <= 0.6 deg/s; axial contact force <= 20 kN (the summary's load limit). The sheet's lateral
-# rate (<= 0.10 m/s) and roll (<= 5 deg) have no core parameter yet, so they are not dispersed.
+# closing rate 0.08-0.18 m/s, lateral misalignment <= 0.16 m, lateral rate <= 0.10 m/s,
+# pitch/yaw <= 3 deg, roll <= 5 deg, angular rates <= 0.6 deg/s; axial contact force <= 20 kN
+# (the summary's load limit). Lateral rate and roll are drawn last, so the other axes keep the
+# draws they had before these two were dispersed. The ring contact pushes along the face
+# normal only (no friction, no guide petals), so a lateral rate meets resistance only once the
+# latches hold, and roll only turns the circular ring (its polygon and latches) on its axis.
 #
 # Size: 64 samples of 3 s simulated take about 30-60 s on 2 cores. The first contact, capture
 # (latches) and the peak docking load all happen within the first second at these speeds;
@@ -25,5 +28,7 @@ axes:                                # each drawn uniformly on [min, max]
   yaw_deg: {min: -3.0, max: 3.0}
   pitch_rate_deg_s: {min: -0.6, max: 0.6}
   yaw_rate_deg_s: {min: -0.6, max: 0.6}
+  lateral_velocity: {min: -0.10, max: 0.10}
+  roll_deg: {min: -5.0, max: 5.0}
 load_limit: 20000.0                  # N, APAS axial contact force limit
 plot_axes: [relative_velocity, pitch_deg]

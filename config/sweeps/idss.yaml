@@ -2,8 +2,9 @@
 #   dock-sim sweep config/sweeps/idss.yaml --out sweeps/idss
 # Envelope: the International Docking System Standard's initial contact conditions as
 # transcribed in REFERENCE.md section 3 (check against the IDD before relying on them): closing
-# velocity 0.05-0.10 m/s, lateral misalignment 0.10 m, pitch/yaw 4 deg, angular rates
-# 0.20 deg/s. Its lateral rate (0.04 m/s) and roll (4 deg) have no core parameter yet.
+# velocity 0.05-0.10 m/s, lateral misalignment 0.10 m, lateral rate 0.04 m/s, pitch/yaw 4 deg,
+# roll 4 deg, angular rates 0.20 deg/s. Lateral rate and roll are drawn last, so the other axes
+# keep the draws they had before these two were dispersed.
 # The masses are dispersed too: mass_ratio = target.mass / chaser.mass at the fixed chaser mass
 # (8082 kg), from 1 (Shenzhou-8 at Tiangong-1) to 40 (a capsule at a large station); the
 # target's inertia scales with its mass.
@@ -27,5 +28,7 @@ axes:
   pitch_rate_deg_s: {min: -0.2, max: 0.2}
   yaw_rate_deg_s: {min: -0.2, max: 0.2}
   mass_ratio: {min: 1.0, max: 40.0}
+  lateral_velocity: {min: -0.04, max: 0.04}
+  roll_deg: {min: -4.0, max: 4.0}
 load_limit: 20000.0
 plot_axes: [relative_velocity, pitch_deg]

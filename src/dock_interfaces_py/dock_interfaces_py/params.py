@@ -190,9 +190,15 @@ CORE_PARAMS: tuple[ParamSpec, ...] = (
             'Distance from the target centre of mass back to its docking ring plane'),
     _double('target.velocity', 0.0, 'm/s', -2.0, 2.0,
             'Target velocity v2 along the docking axis (two_body); the chaser moves at '
-            'v2 + relative_velocity'),
+            '(v2 + relative_velocity, lateral_velocity, 0)'),
     _double('relative_velocity', 0.4, 'm/s', 0.001, 2.0,
             'Closing velocity v1 - v2 along the docking axis (TABLE II: 0.4)'),
+    _double('lateral_velocity', 0.0, 'm/s', -0.5, 0.5,
+            'Initial lateral velocity of the chaser relative to the target along the y axis '
+            '(the axis of lateral_offset)'),
+    _double('roll_deg', 0.0, 'deg', -30.0, 30.0,
+            'Initial relative roll of the chaser ring about its own axis (body x, its docking '
+            'axis); the attitude is R = Rz(yaw) Ry(pitch) Rx(roll), as URDF rpy'),
     _double('pitch_deg', 0.0, 'deg', -30.0, 30.0,
             'Initial relative pitch of the chaser ring about the y axis (TABLE II: 0 or 10)'),
     _double('yaw_deg', 0.0, 'deg', -30.0, 30.0,
@@ -299,8 +305,8 @@ CORE_SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in CORE_PARAMS}
 
 # Parameters of the scenario groups in scenarios.yaml: the initial conditions that travel.
 SCENARIO_KEYS: tuple[str, ...] = (
-    'relative_velocity', 'pitch_deg', 'yaw_deg', 'lateral_offset', 'pitch_rate_deg_s',
-    'yaw_rate_deg_s', 'target.velocity', 'duration')
+    'relative_velocity', 'lateral_velocity', 'roll_deg', 'pitch_deg', 'yaw_deg',
+    'lateral_offset', 'pitch_rate_deg_s', 'yaw_rate_deg_s', 'target.velocity', 'duration')
 
 
 def unknown_parameter(name: str, known: Iterable[str]) -> ParameterValueError:

@@ -81,10 +81,16 @@ class CaptureConfig:
 
 @dataclass(frozen=True)
 class InitialConditions:
-    """The chaser's state relative to the target at t = 0 (TABLE II and beyond)."""
+    """The chaser's state relative to the target at t = 0 (TABLE II and beyond).
+
+    The relative velocity is (relative_velocity, lateral_velocity, 0) in dock_world; the
+    relative attitude is R = Rz(yaw) Ry(pitch) Rx(roll) (geometry.rotation_rpy).
+    """
 
     relative_velocity: float
+    lateral_velocity: float
     target_velocity: float
+    roll_deg: float
     pitch_deg: float
     yaw_deg: float
     lateral_offset: float
@@ -158,8 +164,9 @@ class SimConfig:
             capture=CaptureConfig(f('capture.tilt_tolerance_deg'),
                                   f('capture.lateral_tolerance')),
             initial=InitialConditions(
-                relative_velocity=f('relative_velocity'), target_velocity=f('target.velocity'),
-                pitch_deg=f('pitch_deg'), yaw_deg=f('yaw_deg'),
+                relative_velocity=f('relative_velocity'),
+                lateral_velocity=f('lateral_velocity'), target_velocity=f('target.velocity'),
+                roll_deg=f('roll_deg'), pitch_deg=f('pitch_deg'), yaw_deg=f('yaw_deg'),
                 lateral_offset=f('lateral_offset'), pitch_rate_deg_s=f('pitch_rate_deg_s'),
                 yaw_rate_deg_s=f('yaw_rate_deg_s'), initial_gap=f('initial_gap')),
             settle=SettleConfig(f('settle.force_fraction'), f('settle.hold_time')),
@@ -178,6 +185,8 @@ class SimConfig:
             'target.port_offset': self.target.port_offset,
             'target.velocity': self.initial.target_velocity,
             'relative_velocity': self.initial.relative_velocity,
+            'lateral_velocity': self.initial.lateral_velocity,
+            'roll_deg': self.initial.roll_deg,
             'pitch_deg': self.initial.pitch_deg, 'yaw_deg': self.initial.yaw_deg,
             'lateral_offset': self.initial.lateral_offset,
             'pitch_rate_deg_s': self.initial.pitch_rate_deg_s,

@@ -89,13 +89,22 @@ def buffer_stiffness_matrix(legs: LegGeometry, ring: RingConfig, leg_stiffness: 
     return k
 
 
-def rotation_yz(pitch: float, yaw: float) -> Array:
-    """Rotation matrix R = Rz(yaw) Ry(pitch), angles in radians."""
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """Rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll) from body to dock_world, in radians.
+
+    URDF's `rpy` and tf2's setRPY: roll about x, then pitch about y, then yaw about z, all
+    fixed axes; read right to left, roll turns the body about its own x axis first. For the
+    chaser that axis is its ring axis, so roll spins the ring (its polygon vertices and
+    latches) about its axis and leaves the ring's tilt, R ex = Rz(yaw) Ry(pitch) ex, as pitch
+    and yaw alone make it.
+    """
+    cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return rz @ ry
+    return rz @ ry @ rx
 
 
 def matrix_to_quaternion(m: Array) -> tuple[float, float, float, float]:

@@ -68,7 +68,8 @@ def build_layout(config: SimConfig) -> Layout:
     zero = np.zeros(3)
     ex = np.array([1.0, 0.0, 0.0])
 
-    rotation = geometry.rotation_yz(math.radians(ic.pitch_deg), math.radians(ic.yaw_deg))
+    rotation = geometry.rotation_rpy(math.radians(ic.roll_deg), math.radians(ic.pitch_deg),
+                                     math.radians(ic.yaw_deg))
     ring_local = geometry.ring_vertices(config.ring.polygons, config.ring.radius)
     # Chaser ring centre: the closest polygon vertex sits initial_gap short of the target face.
     reach = float(np.max((ring_local @ rotation.T)[:, 0]))
@@ -77,27 +78,29 @@ def build_layout(config: SimConfig) -> Layout:
     chaser_com = port_centre - rotation @ chaser_port
     angular_velocity = np.array([0.0, math.radians(ic.pitch_rate_deg_s),
                                  math.radians(ic.yaw_rate_deg_s)])
+    relative_velocity = np.array([ic.relative_velocity, ic.lateral_velocity, 0.0])
 
+    # The energy to absorb is eq (6) over the relative translation only: the kinetic energy
+    # of the initial pitch and yaw rates is not in it (the paper's eq (6) has no rotation).
     if config.model is Model.TWO_BODY:
-        v2 = ic.target_velocity
-        v1 = v2 + ic.relative_velocity
-        chaser = RigidBodySpec(m1, config.chaser.inertia, chaser_com, rotation, v1 * ex,
+        v2 = ic.target_velocity * ex
+        v1 = v2 + relative_velocity
+        chaser = RigidBodySpec(m1, config.chaser.inertia, chaser_com, rotation, v1,
                                angular_velocity)
         target = RigidBodySpec(m2 - mr, config.target.inertia,
                                np.array([config.target.port_offset, 0.0, 0.0]), np.eye(3),
-                               v2 * ex, zero)
-        ring_velocity = v2 * ex
-        expected = equations.dissipated_energy(m1, v1, m2, v2)
+                               v2, zero)
+        ring_velocity = v2
+        expected = equations.dissipated_energy_vector(m1, v1, m2, v2)
         total = m1 + m2
     else:
         m_d = equations.equivalent_mass(m1, m2)
-        v_d = ic.relative_velocity
         chaser = RigidBodySpec(m_d, reduced_inertia(config.chaser.inertia,
                                                     config.target.inertia),
-                               chaser_com, rotation, v_d * ex, angular_velocity)
+                               chaser_com, rotation, relative_velocity, angular_velocity)
         target = None
         ring_velocity = zero
-        expected = equations.equivalent_energy(m_d, v_d)
+        expected = equations.equivalent_energy_vector(m_d, relative_velocity)
         total = m_d
     ring = RigidBodySpec(mr, hoop_inertia(mr, config.ring.radius), zero, np.eye(3),
                          ring_velocity, zero)

@@ -41,7 +41,9 @@ MASS_RATIO_SPEC = specs.ParamSpec(
 # plots can use them as axes: parameter name -> column.
 RESULT_COLUMNS: dict[str, str] = {
     'relative_velocity': 'relative_velocity_mps',
+    'lateral_velocity': 'lateral_velocity_mps',
     'target.velocity': 'target_velocity_mps',
+    'roll_deg': 'roll_deg',
     'pitch_deg': 'pitch_deg',
     'yaw_deg': 'yaw_deg',
     'lateral_offset': 'lateral_offset_m',
