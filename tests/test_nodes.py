@@ -15,6 +15,7 @@ from dock_interfaces_py import names
 from dock_interfaces_py.markers import ScenarioMarker
 from dock_interfaces_py.params import PHYSICS_NODE_PARAMS
 from dock_sim.core.config import load_sim_config
+from dock_sim.core.equations import equivalent_mass
 from dock_sim.core.simulation import run as run_core
 from graph import Client, Graph, IdlePhysics, idle_physics, messages
 
@@ -360,6 +361,38 @@ def test_scenario_node_runs_table2_on_both_models(graph: Graph, tmp_path: Path) 
     assert 'all 2 scenarios ok' in scenario.stderr()
 
 
+def test_a_scenario_value_does_not_carry_into_the_next(graph: Graph, tmp_path: Path) -> None:
+    # The second scenario leaves out the lateral rate and pitch the first one sets: it runs at
+    # the physics node's own values (its params file), as `dock-sim simulate --scenarios` does.
+    node = f'/equivalent/{names.PHYSICS_NODE}'
+    graph.physics_node('/equivalent', model='equivalent', real_time_factor=0.0)
+    path = scenarios_file(tmp_path / 'two.yaml', {
+        'drifting': {'relative_velocity': 0.3, 'lateral_velocity': 0.05, 'pitch_deg': 5.0,
+                     'duration': SHORT},
+        'plain': {'relative_velocity': 0.2, 'duration': SHORT},
+    })
+    status = '/equivalent/dock/status'
+    echo = graph.echo(status)
+    graph.wait_for_matched(echo, [status], STARTUP)
+    scenario = graph.scenario_node(path, physics_nodes=[node], scenario_timeout=60.0)
+    # Half-second runs do not settle: both scenarios end failed, and the exit code is 1.
+    assert scenario.wait(120.0) == 1, scenario.logs()
+    lines = graph.wait_for_lines(echo, 'both final statuses',
+                                 lambda ls: len(final_statuses(messages(ls, status))) == 2, 10.0)
+    finals = final_statuses(messages(lines, status))
+    platform = load_sim_config()
+    m_d = equivalent_mass(platform.chaser.mass, platform.target.mass)
+    # Eq (6) over the full relative velocity: the lateral rate counts in the first run only.
+    assert float(finals[(node, 1)][names.STATUS_KEY_EXPECTED]) == pytest.approx(
+        0.5 * m_d * (0.3 ** 2 + 0.05 ** 2), rel=1e-12)
+    assert float(finals[(node, 2)][names.STATUS_KEY_EXPECTED]) == pytest.approx(
+        0.5 * m_d * 0.2 ** 2, rel=1e-12)
+    client = graph.client()
+    assert client.get_parameters(node, ['relative_velocity', 'lateral_velocity', 'pitch_deg',
+                                        'duration']) == {
+        'relative_velocity': 0.2, 'lateral_velocity': 0.0, 'pitch_deg': 0.0, 'duration': SHORT}
+
+
 def test_scenario_node_reports_a_rejected_parameter_and_a_timeout(graph: Graph,
                                                                   tmp_path: Path) -> None:
     # time_step 2 ms: a 1 ms duration is rejected by the physics node's cross-field check.
@@ -399,7 +432,8 @@ def test_scenario_node_exits_nonzero_when_a_physics_node_is_missing(graph: Graph
     assert scenario.wait(60.0) == 1, scenario.logs()
     errors = scenario.stderr()
     for name in ('table2_case1', 'table2_case2'):
-        assert (f'scenario {name}: {missing}/set_parameters_atomically not available after '
+        # The first request to a node reads its own values of the scenario keys.
+        assert (f'scenario {name}: {missing}/get_parameters not available after '
                 f'0.5 s (is the node running?)') in errors
 
 

@@ -1,7 +1,9 @@
 """scenario_node: runs each scenario of a list on every physics node, then exits with the outcome.
 
 For each scenario it publishes a start marker on dock/scenario, sets the scenario's parameters
-on every physics node in one SetParametersAtomically call each, calls their ~/start, waits for
+on every physics node in one SetParametersAtomically call each (with, for the scenario keys the
+scenario leaves out, the values the node had before the first scenario, so no scenario inherits
+another's), calls their ~/start, waits for
 each node's final dock/status of that run, and publishes an end marker with the outcome.
 Everything happens in one thread on the node's own executor, and every wait is bounded by
 service_timeout or scenario_timeout, so nothing can deadlock. A rejected parameter or a timeout
@@ -29,7 +31,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.task import Future
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -37,7 +39,7 @@ from std_srvs.srv import Trigger
 from dock_interfaces_py import names
 from dock_interfaces_py.errors import ParameterValueError
 from dock_interfaces_py.markers import ScenarioMarker
-from dock_interfaces_py.params import SCENARIO_NODE_PARAMS, Value, validate_all
+from dock_interfaces_py.params import SCENARIO_KEYS, SCENARIO_NODE_PARAMS, Value, validate_all
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
 from dock_sim.errors import ConfigError
@@ -125,6 +127,7 @@ class ScenarioNode(Node):
         self._ping_clients: dict[str, Client] = {}
         # Nodes that stopped answering, with the scenario where they did.
         self._unresponsive: dict[str, str] = {}
+        self._baselines: dict[str, dict[str, Value]] = {}
         for node in self.physics_nodes:
             self._set_clients[node] = self.create_client(
                 SetParametersAtomically, f'{node}/set_parameters_atomically')
@@ -225,10 +228,29 @@ class ScenarioNode(Node):
         self._status[node].heard = time.monotonic()
         return future.result()
 
+    def _baseline(self, node: str, scenario: str) -> dict[str, Value]:
+        """The node's own values of every scenario key, read before any scenario sets one.
+
+        Each scenario starts from these, so a value one scenario sets (a lateral rate, say)
+        does not carry into the next scenario that leaves it out: every scenario runs as
+        `dock-sim simulate --scenarios` runs it, the params file plus its own values.
+        """
+        if node not in self._baselines:
+            request = GetParameters.Request(names=list(SCENARIO_KEYS))
+            response = self._call(self._ping_clients[node], request, node, scenario)
+            got = [parameter_value_to_python(v) for v in response.values]
+            if len(got) != len(SCENARIO_KEYS) or any(v is None for v in got):
+                raise ScenarioError(f'{node} does not declare every scenario parameter '
+                                    f'({", ".join(SCENARIO_KEYS)}); is it a physics node?')
+            self._baselines[node] = {k: python_value(v) for k, v in zip(SCENARIO_KEYS, got)}
+        return self._baselines[node]
+
     def _set_parameters(self, node: str, parameters: dict[str, Value], scenario: str) -> None:
+        """Set the scenario's values, and the node's baseline for the keys it leaves out."""
+        values = {**self._baseline(node, scenario), **parameters}
         request = SetParametersAtomically.Request(parameters=[
             Parameter(name, value=list(v) if isinstance(v, tuple) else v).to_parameter_msg()
-            for name, v in parameters.items()])
+            for name, v in values.items()])
         response = self._call(self._set_clients[node], request, node, scenario)
         result: SetParametersResult = response.result
         if not result.successful:
