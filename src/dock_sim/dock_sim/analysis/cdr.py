@@ -9,20 +9,13 @@ from typing import NamedTuple, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_sim.cdr import (FRAME_ID_LENGTH_OFFSET, FRAME_ID_OFFSET, LITTLE_ENDIAN,
+                          STAMP_NANOSEC_OFFSET, STAMP_SEC_OFFSET, WRENCH_FLOATS_SIZE,
+                          wrench_floats_offset)
 from dock_sim.errors import BagError
 
-# CDR layout of geometry_msgs/msg/WrenchStamped (XCDR1, as rmw_fastrtps and rosbags write it).
-# A 4-byte encapsulation header comes first; alignment counts from the byte after it.
-#   raw[0:4]    encapsulation: 00 01 00 00 little endian, 00 00 00 00 big endian
-#   raw[4:8]    header.stamp.sec      int32
-#   raw[8:12]   header.stamp.nanosec  uint32
-#   raw[12:16]  len(frame_id) + 1     uint32 (the string carries its NUL)
-#   raw[16:..]  frame_id bytes, NUL, padding up to an 8-byte boundary of the body
-#   then        force.x y z, torque.x y z: 6 float64
-_HEADER = 4
-_STRING_START = 16
-_FLOATS = 6 * 8
-_LITTLE, _BIG = 1, 0
+# The layout of WrenchStamped is dock_sim.cdr's: a message's encapsulation gives its byte order,
+# and the length of its frame_id where its six doubles start.
 
 
 class WrenchColumns(NamedTuple):
@@ -62,7 +55,9 @@ def _body_dtype(order: str, length: int) -> np.dtype[np.void]:
     """One message of `length` bytes: the fixed head fields at their CDR offsets."""
     return np.dtype({'names': ['encapsulation', 'sec', 'nanosec', 'string_length'],
                      'formats': ['V4', f'{order}i4', f'{order}u4', f'{order}u4'],
-                     'offsets': [0, 4, 8, 12], 'itemsize': length})
+                     'offsets': [0, STAMP_SEC_OFFSET, STAMP_NANOSEC_OFFSET,
+                                 FRAME_ID_LENGTH_OFFSET],
+                     'itemsize': length})
 
 
 def decode_wrenches(raws: Sequence[bytes], log_times: Sequence[int] | NDArray[np.int64],
@@ -90,7 +85,7 @@ def decode_wrenches(raws: Sequence[bytes], log_times: Sequence[int] | NDArray[np
     groups = [(int(lengths[0]), None)] if same else [
         (int(length), np.flatnonzero(lengths == length)) for length in np.unique(lengths)]
     for length, where in groups:
-        if length < _STRING_START + 1 + _FLOATS:
+        if length < wrench_floats_offset(1) + WRENCH_FLOATS_SIZE:
             _bad(topic, length, 'shorter than any WrenchStamped')
         if where is None:
             block = np.frombuffer(b''.join(raws), np.uint8).reshape(n, length)
@@ -107,11 +102,11 @@ def decode_wrenches(raws: Sequence[bytes], log_times: Sequence[int] | NDArray[np
         for endian in endians:
             sub = np.flatnonzero(kind == endian) if len(endians) > 1 else None
             part = block if sub is None else block[sub]
-            order = '<' if endian == _LITTLE else '>'
+            order = '<' if endian == LITTLE_ENDIAN else '>'
             head = part.view(_body_dtype(order, length)).reshape(-1)
             slen = head['string_length'].astype(np.int64)
-            body_offset = _HEADER + ((_STRING_START - _HEADER + slen + 7) & ~7)
-            if ((slen < 1) | (body_offset + _FLOATS > length)).any():
+            body_offset = wrench_floats_offset(slen)
+            if ((slen < 1) | (body_offset + WRENCH_FLOATS_SIZE > length)).any():
                 _bad(topic, length, 'frame_id length does not fit the message length')
             dest = rows if sub is None else rows[sub]
             stamp[dest] = head['sec'].astype(np.int64) * 1_000_000_000 + head['nanosec']
@@ -119,12 +114,12 @@ def decode_wrenches(raws: Sequence[bytes], log_times: Sequence[int] | NDArray[np
                 at = np.flatnonzero(body_offset == offset)
                 # Same padded frame_id length: the doubles sit at one offset in every row.
                 rows_at = part if len(at) == len(part) else part[at]
-                values = rows_at[:, offset:offset + _FLOATS].view(f'{order}f8')
+                values = rows_at[:, offset:offset + WRENCH_FLOATS_SIZE].view(f'{order}f8')
                 force[dest[at]] = values[:, :3]
                 torque[dest[at]] = values[:, 3:]
             for size in np.unique(slen):
                 same_size = np.flatnonzero(slen == size)
-                text = part[same_size, _STRING_START:_STRING_START + int(size)]
+                text = part[same_size, FRAME_ID_OFFSET:FRAME_ID_OFFSET + int(size)]
                 if (text[:, -1] != 0).any():
                     _bad(topic, length, 'frame_id is not NUL-terminated')
                 frame_index[dest[same_size]] = _frame_codes(text[:, :-1], frame_ids)
@@ -203,16 +198,16 @@ def encode_wrenches(stamp: NDArray[np.int64], force: NDArray[np.float64],
     """Little-endian CDR WrenchStamped messages, built in bulk (for benchmarks and tests)."""
     n = int(stamp.shape[0])
     text = frame_id.encode() + b'\0'
-    body_offset = _HEADER + ((_STRING_START - _HEADER + len(text) + 7) & ~7)
-    length = body_offset + _FLOATS
+    body_offset = wrench_floats_offset(len(text))
+    length = body_offset + WRENCH_FLOATS_SIZE
     block = np.zeros((n, length), np.uint8)
-    block[:, 1] = _LITTLE
+    block[:, 1] = LITTLE_ENDIAN
     head = block.view(_body_dtype('<', length)).reshape(-1)
     head['sec'] = stamp // 1_000_000_000
     head['nanosec'] = stamp % 1_000_000_000
     head['string_length'] = len(text)
-    block[:, _STRING_START:_STRING_START + len(text)] = np.frombuffer(text, np.uint8)
+    block[:, FRAME_ID_OFFSET:FRAME_ID_OFFSET + len(text)] = np.frombuffer(text, np.uint8)
     values = np.concatenate([force, torque], axis=1).astype('<f8')
-    block[:, body_offset:] = values.view(np.uint8).reshape(n, _FLOATS)
+    block[:, body_offset:] = values.view(np.uint8).reshape(n, WRENCH_FLOATS_SIZE)
     flat = block.tobytes()
     return [flat[i * length:(i + 1) * length] for i in range(n)]

@@ -40,6 +40,7 @@ from dock_interfaces_py.params import (CORE_SPECS, PHYSICS_NODE_PARAMS, ParamSpe
                                        unknown_parameter)
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import descriptor, python_value, qos_profile, ros_default
+from dock_sim.cdr import OdometryCdr, WrenchStampedCdr, encode_clock
 from dock_sim.core.config import SimConfig
 from dock_sim.errors import DivergenceError, PhysicsError
 from dock_sim.core.geometry import matrix_to_quaternion
@@ -97,29 +98,21 @@ def rejected(reason: str) -> SetParametersResult:
     return SetParametersResult(successful=False, reason=reason)
 
 
-class SampleMessages:
-    """dock/wrench, dock/state and /clock messages, built once and refilled from each Sample.
+class SampleEncoder:
+    """dock/wrench, dock/state and /clock of a Sample, serialized (CDR) for Publisher.publish.
 
-    Building a message costs about as much as publishing it, so the run loop reuses these.
+    rclpy publishes bytes as they are, so a sample costs no message objects to fill and no
+    conversion of them to C messages and serialization inside publish; the frame ids are
+    constant, so only the stamp and the floats are packed (dock_sim.cdr).
     """
 
     def __init__(self) -> None:
-        self.wrench = WrenchStamped()
-        self.wrench.header.frame_id = names.PORT_FRAME
-        self.state = Odometry()
-        self.state.header.frame_id = names.WORLD_FRAME
-        self.state.child_frame_id = names.CHASER_FRAME
-        self.clock = Clock()
-        self._stamps = (self.wrench.header.stamp, self.state.header.stamp, self.clock.clock)
-        self._force = self.wrench.wrench.force
-        self._torque = self.wrench.wrench.torque
-        self._position = self.state.pose.pose.position
-        self._orientation = self.state.pose.pose.orientation
-        self._linear = self.state.twist.twist.linear
-        self._angular = self.state.twist.twist.angular
+        self._wrench = WrenchStampedCdr(names.PORT_FRAME)
+        self._state = OdometryCdr(names.WORLD_FRAME, names.CHASER_FRAME)
 
-    def fill(self, sample: Sample) -> bool:
-        """Copy a sample in; False (and nothing to publish) if any value is not finite."""
+    def encode(self, sample: Sample) -> tuple[bytes, bytes, bytes] | None:
+        """The sample's wrench, state and clock messages; None (nothing to publish) if any
+        value is not finite."""
         fx, fy, fz = sample.force.tolist()
         tx, ty, tz = sample.torque.tolist()
         chaser = sample.chaser
@@ -133,26 +126,12 @@ class SampleMessages:
         # One sum is non-finite if any term is: a single check per sample.
         if not math.isfinite(fx + fy + fz + tx + ty + tz + px + py + pz + qx + qy + qz + qw
                              + vx + vy + vz + wx + wy + wz):
-            return False
+            return None
         sec, nanosec = divmod(round(sample.time * 1e9), 1_000_000_000)
-        for stamp in self._stamps:
-            stamp.sec = sec
-            stamp.nanosec = nanosec
-        force, torque = self._force, self._torque
-        force.x, force.y, force.z = fx, fy, fz
-        torque.x, torque.y, torque.z = tx, ty, tz
-        position, orientation = self._position, self._orientation
-        position.x, position.y, position.z = px, py, pz
-        orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
-        linear, angular = self._linear, self._angular
-        linear.x, linear.y, linear.z = vx, vy, vz
-        angular.x, angular.y, angular.z = wx, wy, wz
-        return True
-
-    def zero_clock(self) -> Clock:
-        self.clock.clock.sec = 0
-        self.clock.clock.nanosec = 0
-        return self.clock
+        return (self._wrench.encode(sec, nanosec, fx, fy, fz, tx, ty, tz),
+                self._state.encode(sec, nanosec, px, py, pz, qx, qy, qz, qw,
+                                   vx, vy, vz, wx, wy, wz),
+                encode_clock(sec, nanosec))
 
 
 class Run:
@@ -194,7 +173,7 @@ class PhysicsNode(Node):
         self._lock = threading.Lock()
         self._active: Run | None = None
         self._runs = 0
-        self._messages = SampleMessages()
+        self._encoder = SampleEncoder()
 
         self._wrench_pub = self._publisher(WrenchStamped, names.WRENCH_TOPIC)
         self._state_pub = self._publisher(Odometry, names.STATE_TOPIC)
@@ -301,7 +280,7 @@ class PhysicsNode(Node):
         stopped = self.stop_run()
         self._publish_idle()
         if self._settings.publish_clock:
-            self._clock_publisher().publish(self._messages.zero_clock())
+            self._clock_publisher().publish(encode_clock(0, 0))
         response.success = True
         response.message = (f'stopped run {stopped}; idle at sim time 0' if stopped
                             else 'idle at sim time 0')
@@ -328,7 +307,7 @@ class PhysicsNode(Node):
         sim, stop = run.sim, run.stop
         period = run.settings.publish_period_steps
         rtf = run.settings.real_time_factor
-        messages = self._messages
+        encode = self._encoder.encode
         publish_wrench = self._wrench_pub.publish
         publish_state = self._state_pub.publish
         publish_clock = self._clock_publisher().publish if run.settings.publish_clock else None
@@ -356,22 +335,24 @@ class PhysicsNode(Node):
                     phase = sample.phase
                     self._status_pub.publish(self._status(run, phase))
                 if index % period == 0:
-                    if not messages.fill(sample):
+                    encoded = encode(sample)
+                    if encoded is None:
                         raise DivergenceError(sample.time, 'non-finite value in the sample')
+                    wrench, state, clock = encoded
                     # A try costs nothing until it raises; see _publish_when_taken.
                     try:
-                        publish_wrench(messages.wrench)
+                        publish_wrench(wrench)
                     except RCLError:
-                        self._publish_when_taken(publish_wrench, messages.wrench, run)
+                        self._publish_when_taken(publish_wrench, wrench, run)
                     try:
-                        publish_state(messages.state)
+                        publish_state(state)
                     except RCLError:
-                        self._publish_when_taken(publish_state, messages.state, run)
+                        self._publish_when_taken(publish_state, state, run)
                     if publish_clock is not None:
                         try:
-                            publish_clock(messages.clock)
+                            publish_clock(clock)
                         except RCLError:
-                            self._publish_when_taken(publish_clock, messages.clock, run)
+                            self._publish_when_taken(publish_clock, clock, run)
                     run.published += 1
                 now = time.monotonic()
                 if now >= next_status:
@@ -386,7 +367,7 @@ class PhysicsNode(Node):
         finally:
             self._end_run(run)
 
-    def _publish_when_taken(self, publish: Any, message: Any, run: Run) -> None:
+    def _publish_when_taken(self, publish: Any, message: bytes, run: Run) -> None:
         """Retry a publish that a reliable KEEP_ALL reader refused, until it is taken.
 
         This is the flow control of the sample streams: when a reliable subscriber is a full
