@@ -5,7 +5,7 @@ from __future__ import annotations
 import shutil
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Final, NamedTuple
 
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, TypesysError, get_typestore
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
 # rosbag2 Jazzy writes metadata version 9.
-BAG_VERSION = 9
+BAG_VERSION: Final = 9
 STORAGES: dict[str, StoragePlugin] = {
     'mcap': StoragePlugin.MCAP,
     'sqlite3': StoragePlugin.SQLITE3,

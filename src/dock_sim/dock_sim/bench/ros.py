@@ -17,7 +17,7 @@ from typing import Any
 
 from dock_sim.errors import BenchError
 from dock_sim.launch import Graph, NodeProcess, graph_environment
-from dock_sim.launch import reserved_domain  # noqa: F401 (the rows use ros.reserved_domain)
+from dock_sim.launch import reserved_domain as reserved_domain  # the rows use ros.reserved_domain
 
 @contextmanager
 def ros_environment(domain: int) -> Iterator[None]:

@@ -104,7 +104,8 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> Array:
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return rz @ ry @ rx
+    rotation: Array = rz @ ry @ rx
+    return rotation
 
 
 def matrix_to_quaternion(m: Array) -> tuple[float, float, float, float]:

@@ -124,7 +124,7 @@ def _topic_type(graph: GraphSession, topic: str, timeout: float) -> str:
     types = sorted({p.topic_type for p in graph.node.get_publishers_info_by_topic(topic)})
     if len(types) != 1:
         raise GraphError(f'{topic}: publishers disagree on the type ({", ".join(types)})')
-    return types[0]
+    return str(types[0])
 
 
 def _field(value: Any, path: str, topic: str) -> Any:
@@ -175,7 +175,7 @@ def topic_hz(graph: GraphSession, topic: str, *, window: int, duration: float | 
         msg_type, topic, lambda _: arrivals.append(time.monotonic()),
         qos_profile(subscription_qos(topic, publishers, ECHO_DEPTH)), raw=True)
     end = math.inf if duration is None else time.monotonic() + duration
-    last_report, reported = time.monotonic(), 0
+    last_report, reported = time.monotonic(), 0.0
     while time.monotonic() < end:
         graph.spin_for(min(1.0 - (time.monotonic() - last_report), end - time.monotonic()))
         if time.monotonic() - last_report < 1.0 and time.monotonic() < end:

@@ -9,7 +9,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, cast
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
@@ -161,11 +161,11 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__(names.RECORDER_NODE)
         values = self._declare_parameters()
-        self._wanted = frozenset(self._resolve(str(t)) for t in values['topics'])
+        self._wanted = frozenset(self._resolve(t) for t in cast(tuple[str, ...], values['topics']))
         output = Path(str(values['output'])).expanduser().absolute()
         prepare_output(output, overwrite=bool(values['overwrite']))
         self._bag = BackgroundWriter(output, storage=str(values['storage']),
-                                     split_duration=float(values['split_duration']))
+                                     split_duration=cast(float, values['split_duration']))
         self._taken_group = _TakenByRecorder()
         self._recorded: list[_Recorded] = []
         self._seen: set[str] = set()
@@ -401,8 +401,10 @@ class RecorderNode(Node):
             handles = [rec.subscription.handle for rec in recorded]
             for handle in handles:
                 stack.enter_context(handle)
-            stack.enter_context(self.context.handle)
-            wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, self.context.handle)
+            context = self.context.handle
+            assert context is not None  # None only after shutdown, and this node is alive
+            stack.enter_context(context)
+            wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, context)
             wait_set.clear_entities()
             for handle in handles:
                 wait_set.add_subscription(handle)

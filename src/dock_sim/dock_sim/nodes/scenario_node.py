@@ -19,7 +19,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -242,7 +242,8 @@ class ScenarioNode(Node):
             if len(got) != len(SCENARIO_KEYS) or any(v is None for v in got):
                 raise ScenarioError(f'{node} does not declare every scenario parameter '
                                     f'({", ".join(SCENARIO_KEYS)}); is it a physics node?')
-            self._baselines[node] = {k: python_value(v) for k, v in zip(SCENARIO_KEYS, got)}
+            self._baselines[node] = {k: cast(Value, python_value(v))
+                                     for k, v in zip(SCENARIO_KEYS, got)}
         return self._baselines[node]
 
     def _set_parameters(self, node: str, parameters: dict[str, Value], scenario: str) -> None:

@@ -161,14 +161,14 @@ def dask_cluster(address: str) -> Iterator[tuple[cf.Executor, int, str]]:
         raise SweepError(f'--scheduler needs dask distributed ({err}); ./dev installs it from '
                          f'requirements.txt') from None
     try:
-        client = Client(address, timeout='10s')  # type: ignore[no-untyped-call]
+        client = Client(address, timeout='10s')
     except (OSError, TimeoutError) as err:
         raise SweepError(f'--scheduler {address}: cannot connect ({err})') from None
     try:
         with client_executor(client) as bundle:
             yield bundle
     finally:
-        client.close()  # type: ignore[no-untyped-call]
+        client.close()
 
 
 @contextmanager
