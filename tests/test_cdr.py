@@ -31,7 +31,8 @@ T = dock_bags.T
 ANY_FLOAT = st.floats()
 SEC = st.integers(-2**31, 2**31 - 1)
 NANOSEC = st.integers(0, 2**32 - 1)
-FRAME_ID = st.text(st.characters(exclude_characters='\0'), max_size=24)
+# A ROS string is UTF-8 without NUL: no lone surrogates (they have no UTF-8 form).
+FRAME_ID = st.text(st.characters(codec='utf-8', exclude_characters='\0'), max_size=24)
 EDGES = (-0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
          -1.7976931348623157e308, math.inf, -math.inf, 1e-300, -1e300)
 # Odometry with dock_world and chaser: dock_world and its NUL end at byte 27 and
