@@ -6,9 +6,10 @@
         client.trigger('/physics_node/start')
 
 Each Graph reserves a ROS_DOMAIN_ID in 1..101 that no participant on this host uses, with a
-lock file (so concurrent test runs never share one), keeps discovery on this host, and starts
-every process in its own session. `close` stops them (SIGINT, then SIGKILL), and `leftovers`
-finds any process still carrying the graph's token in its environment. Run as a script, this
+lock file (so concurrent test runs never share one), keeps discovery on this host, gives every
+process dock_sim's Fast DDS profile (as dock_sim.launch does), and starts every process in its
+own session. `close` stops them (SIGINT, then SIGKILL), and `leftovers` finds any process
+still carrying the graph's token in its environment. Run as a script, this
 module is a topic echo:
 `python tests/graph.py echo [--times N] [--timeout S] TOPIC...` prints one JSON line per message.
 """
@@ -38,7 +39,7 @@ from std_srvs.srv import Trigger
 from dock_interfaces_py import names
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import qos_profile
-from dock_sim import launch
+from dock_sim import fastdds, launch
 from dock_sim.launch import OFF_HOST_DISCOVERY
 from dock_sim.nodes.introspection import contract_topic, interface_class, to_plain
 
@@ -217,7 +218,8 @@ class Graph:
         self.token = f'{os.getpid()}-{self.domain}-{time.monotonic_ns()}'
         self.env = {**os.environ, 'ROS_DOMAIN_ID': str(self.domain),
                     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1',
-                    'RCUTILS_LOGGING_BUFFERED_STREAM': '0', 'DOCK_SIM_GRAPH': self.token}
+                    'RCUTILS_LOGGING_BUFFERED_STREAM': '0', 'DOCK_SIM_GRAPH': self.token,
+                    fastdds.PROFILES_VARIABLE: str(fastdds.profile_path())}
         for name in OFF_HOST_DISCOVERY:
             self.env.pop(name, None)
         self.processes: list[NodeProcess] = []

@@ -39,7 +39,7 @@ from dock_interfaces_py import names
 from dock_interfaces_py import params as specs
 from dock_interfaces_py.errors import ParameterValueError
 from dock_interfaces_py.markers import ScenarioMarker
-from dock_sim import cli, launch
+from dock_sim import cli, fastdds, launch
 from dock_sim.core.config import SimConfig, load_sim_config
 from dock_sim.errors import ConfigError
 from graph import Client, Graph, NodeProcess, idle_physics, reserve_domain
@@ -1045,6 +1045,28 @@ def test_graphs_keep_discovery_on_this_host(tmp_path: Path,
         assert env['ROS_DOMAIN_ID'] == domains[where], where
         for variable in launch.OFF_HOST_DISCOVERY:
             assert variable not in env, (where, variable)
+
+
+def test_graphs_and_nodes_started_by_hand_get_the_fastdds_profile(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    packaged = str(fastdds.profile_path())
+    own = str(tmp_path / 'own_profiles.xml')
+    # The graphs dock_sim starts use its profile, whatever profiles file the caller has.
+    monkeypatch.setenv(fastdds.PROFILES_VARIABLE, own)
+    with Graph(tmp_path) as graph:
+        environments = {'launch.Graph': launch.Graph(42).env, 'tests/graph.py': graph.env}
+    for where, env in environments.items():
+        assert env[fastdds.PROFILES_VARIABLE] == packaged, where
+    # A node started by hand gets it on importing dock_sim.nodes, unless the user set one.
+    probe = f'import os, dock_sim.nodes; print(os.environ[{fastdds.PROFILES_VARIABLE!r}])'
+    for users, expected in ((None, packaged), (own, own)):
+        env = {k: v for k, v in os.environ.items() if k != fastdds.PROFILES_VARIABLE}
+        if users is not None:
+            env[fastdds.PROFILES_VARIABLE] = users
+        done = subprocess.run([sys.executable, '-c', probe], env=env, capture_output=True,
+                              text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == expected
 
 
 def test_the_matrix_node_ran_on_this_host_only(physics: Physics) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -23,10 +24,12 @@ from rosbags.typesys import Stores, get_typestore
 
 from dock_interfaces_py import names
 from dock_interfaces_py.markers import ScenarioMarker
+from dock_sim import fastdds
 from dock_sim.bag.writer import OPEN_DIR
 from graph import Graph, NodeProcess, ros_arg
 
 PUBLISHER = [sys.executable, '-m', 'dock_sim.bench.wrench_publisher']
+TAKE_LOOP = [sys.executable, '-m', 'dock_sim.bench.take_loop']
 WRENCH = f'{names.MODEL_NAMESPACES[0]}/{names.WRENCH_TOPIC}'
 SCENARIO = f'/{names.SCENARIO_TOPIC}'
 EXTENSIONS = {'mcap': '.mcap', 'sqlite3': '.db3'}
@@ -51,7 +54,8 @@ STATUSES = 40  # 4 s of them, longer than the streams
 STALL_S = 0.3
 STALLS = 3
 # Bag time minus publish time of a status: a status sent during a stall waits for it to end.
-# One dropped on the way waits for its writer's next heartbeat, up to 3 s (2-6 s seen).
+# One dropped on the way waits for its writer's next heartbeat: up to 3 s with Fast DDS's
+# default period (2-6 s seen), 0.1 s with dock_sim's profile, which the graph's processes have.
 STATUS_LAG_S = STALL_S + 0.5
 
 
@@ -267,6 +271,74 @@ def test_sigkill_loses_only_the_open_split(graph: Graph, tmp_path: Path) -> None
     assert [p.name for p in (bag / OPEN_DIR).iterdir()] == [f'bag_{len(split_files(bag))}']
     print(f'\nSIGKILL: {recorded} messages in {len(split_files(bag))} closed splits, '
           f'{lost_s:.3f} s lost')
+
+
+def test_fastdds_profile_sets_the_heartbeat_the_repair_window_assumes() -> None:
+    ns = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(fastdds.profile_path()).getroot()
+    writer = root.find('dds:profiles/dds:data_writer[@is_default_profile="true"]', ns)
+    assert writer is not None
+    period = writer.find('dds:times/dds:heartbeatPeriod', ns)
+    assert period is not None
+    seconds = int(period.findtext('dds:sec', '0', ns)) + int(
+        period.findtext('dds:nanosec', '0', ns)) / 1e9
+    assert seconds == fastdds.HEARTBEAT_PERIOD_S
+    assert fastdds.REPAIR_WINDOW_S >= 3 * fastdds.HEARTBEAT_PERIOD_S
+
+
+def test_a_quiet_writer_resends_lost_samples_after_a_short_heartbeat(graph: Graph) -> None:
+    """The graph's processes run with dock_sim's Fast DDS profile (tests/graph.py). A reader
+    frozen over a stream's end loses its last samples (more than its shared-memory port's 512);
+    the writer, quiet by then, resends them once its next heartbeat prompts the reader: within
+    0.06-0.24 s of the thaw with the profile's 0.1 s period, 1.5-5.5 s with Fast DDS's 3 s."""
+    count, rate = 2000, 2000.0
+    reader = graph.start('take_loop', [*TAKE_LOOP, WRENCH, '--count', str(count),
+                                       '--idle', '20'])
+    graph.wait_until('the reader', lambda: any('ready' in ln for ln in reader.json_lines()), 30)
+    publisher = start_publisher(graph, '--count', str(count), '--rate', str(rate))
+    graph.wait_until('the stream', lambda: any(
+        'publishing' in ln for ln in publisher.json_lines()), 30)
+    time.sleep(0.4)
+    reader.popen.send_signal(signal.SIGSTOP)
+    try:
+        time.sleep(count / rate + 0.5)  # frozen until well after the stream's end
+    finally:
+        thawed_ns = time.time_ns()
+        reader.popen.send_signal(signal.SIGCONT)
+    assert publisher.wait(60) == 0, publisher.logs()
+    sent = report(publisher)
+    assert sent['published'] == count and sent['acked'], sent
+    assert sent['first_ns'] + sent['seconds'] * 1e9 < thawed_ns, 'the stream outlasted the freeze'
+    assert reader.wait(30) == 0, reader.logs()
+    assert [ln for ln in reader.json_lines() if 'received' in ln][-1]['received'] == {
+        WRENCH: count}
+    for process in (reader, publisher):
+        assert 'XMLPARSER' not in process.stderr(), process.logs()  # the profile parsed
+    repaired_s = (sent['acked_ns'] - thawed_ns) / 1e9
+    assert repaired_s < 1.0, f'the lost samples were acknowledged {repaired_s:.3f} s after'
+    print(f'\nlost samples resent and acknowledged {repaired_s:.3f} s after the thaw')
+
+
+def test_stop_waits_the_repair_window_for_quiet_publishers(graph: Graph, tmp_path: Path) -> None:
+    """An idle physics node still has its publishers but says nothing after its idle status:
+    the drain waits repair_window for them, not the 3.5 s default."""
+    bag = tmp_path / 'bag'
+    window = fastdds.REPAIR_WINDOW_S
+    recorder = start_recorder(graph, bag, repair_window=window)
+    graph.physics_node()
+    status = f'/{names.STATUS_TOPIC}'
+    graph.wait_until('the idle status recorded',
+                     lambda: f'recording {status} ' in recorder.stderr(), 30)
+    time.sleep(1.0)
+    started = time.monotonic()
+    recorder.popen.send_signal(signal.SIGINT)
+    assert recorder.wait(30) == 0, recorder.logs()
+    stop_s = time.monotonic() - started
+    _, messages = read_bag(bag)
+    assert [m.message for _, m in messages[status]] == ['idle']
+    # The window, then closing the bag: 0.71-0.85 s here; 3.86-3.93 s with the default.
+    assert window <= stop_s < 3.0, f'the recorder took {stop_s:.3f} s to stop'
+    print(f'\nstopped {stop_s:.3f} s after SIGINT with repair_window {window:g} s')
 
 
 def _old_bag(path: Path) -> None:

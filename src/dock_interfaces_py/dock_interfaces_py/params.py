@@ -299,6 +299,12 @@ RECORDER_NODE_PARAMS: tuple[ParamSpec, ...] = (
             read_only=True),
     ParamSpec('overwrite', ParamType.BOOL, False,
               'Replace an existing bag directory instead of refusing to start', read_only=True),
+    _double('repair_window', 3.5, 's', 0.0, 60.0,
+            'After a stop signal, how long to wait for messages published before it that DDS is '
+            'still resending: a reliable writer resends a lost one after its next heartbeat, '
+            'every 3 s in Fast DDS by default, 0.1 s with dock_sim\'s Fast DDS profile (the demo '
+            'sets 0.5 s; lower it only if every publisher of the recorded topics has that '
+            'profile)', read_only=True),
 )
 
 CORE_SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in CORE_PARAMS}

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from dock_sim import fastdds
 from dock_sim.errors import DockSimError
 
 # ROS 2 domain ids 0..101 are safe with the default port mapping; 0 is everyone's default.
@@ -92,12 +93,20 @@ def reserved_domain(salt: int = 0) -> Iterator[int]:
 
 
 def graph_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment of a graph: its own domain, discovery kept on this host."""
+    """The environment of a graph: its own domain, discovery kept on this host, and dock_sim's
+    Fast DDS profile for every process, in place of any other profiles file: the demo's
+    recorder waits only fastdds.REPAIR_WINDOW_S for samples lost before its stop, enough only
+    if every writer of the graph has the profile's heartbeat period.
+
+    Raises:
+        ConfigError: the profile is missing.
+    """
     env = dict(os.environ if base is None else base)
     for name in OFF_HOST_DISCOVERY:
         env.pop(name, None)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env[fastdds.PROFILES_VARIABLE] = str(fastdds.profile_path())
     env['PYTHONUNBUFFERED'] = '1'
     # Log lines as `[node] message`, without the timestamp noise of the default format.
     env.setdefault('RCUTILS_CONSOLE_OUTPUT_FORMAT', '[{severity}] [{name}]: {message}')

@@ -64,9 +64,12 @@ DRAIN_TIMEOUT_S = 30.0
 # A reliable writer resends a sample lost on the way when the reader, prompted by one of the
 # writer's heartbeats, reports it missing. A writer that has gone quiet sends a heartbeat only
 # every 3 s (Fast DDS's default period), so a message published just before the stop signal
-# may arrive up to that long after it. The drain waits this long for such messages from
-# topics whose publishers still exist but have said nothing since the signal.
-REPAIR_WINDOW_S = 3.5
+# may arrive up to that long after it. The drain waits the repair_window parameter (3.5 s) for
+# such messages from topics whose publishers still exist but have said nothing since the
+# signal. dock_sim's Fast DDS profile (dock_sim.fastdds) shortens the period to 0.1 s, but only
+# in the processes that read it: the recorder cannot tell which of its publishers do (a user's
+# own node, a system ROS install's `ros2 bag play` keep 3 s), so the default stays 3.5 s and
+# only a graph that knows all its publishers have the profile (the demo's) sets less.
 # Latched topics (the contract's dock/status and dock/scenario) are read through a DDS
 # participant of their own, by a hidden node named after this one plus this suffix. Fast DDS
 # hands all of a participant's incoming data to one shared-memory port of 512 messages (or one
@@ -78,7 +81,7 @@ REPAIR_WINDOW_S = 3.5
 # back every later one of its writer for up to 3 s, and for good if the recorder stopped
 # first. The events' own port never fills. (A publisher's shared-memory segment, shared by its
 # streams and its status, can still drop a status when it runs short; only a shorter
-# heartbeat period on the writers' side bounds that wait.)
+# heartbeat period on the writers' side bounds that wait: dock_sim's Fast DDS profile's 0.1 s.)
 EVENTS_NODE_SUFFIX = '_events'
 
 
@@ -164,6 +167,7 @@ class RecorderNode(Node):
         self._wanted = frozenset(self._resolve(t) for t in cast(tuple[str, ...], values['topics']))
         output = Path(str(values['output'])).expanduser().absolute()
         prepare_output(output, overwrite=bool(values['overwrite']))
+        self._repair_window = cast(float, values['repair_window'])
         self._bag = BackgroundWriter(output, storage=str(values['storage']),
                                      split_duration=cast(float, values['split_duration']))
         self._taken_group = _TakenByRecorder()
@@ -346,12 +350,12 @@ class RecorderNode(Node):
         A topic is complete once it delivers a message published after the stop, as a reliable
         reader receives each writer's messages in order (only one publisher: readers do not
         tell which writer sent a message), or once its queue is empty if it is best effort or
-        has no publisher left. Other topics are taken from until REPAIR_WINDOW_S after the
+        has no publisher left. Other topics are taken from until repair_window after the
         stop. Messages published after the stop are not recorded. DRAIN_TIMEOUT_S or a second
         signal ends the drain early.
         """
         deadline = time.monotonic() + DRAIN_TIMEOUT_S
-        window_end_ns = stop_ns + int(REPAIR_WINDOW_S * 1e9)
+        window_end_ns = stop_ns + int(self._repair_window * 1e9)
         pending = list(self._recorded)
         single = {rec.topic for rec in pending if self.count_publishers(rec.topic) == 1}
         late: dict[str, int] = {}

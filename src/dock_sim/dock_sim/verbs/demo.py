@@ -11,6 +11,7 @@ from datetime import datetime
 from pathlib import Path
 
 from dock_interfaces_py import names
+from dock_sim import fastdds
 from dock_sim.core.config import default_config_dir
 from dock_sim.errors import DockSimError
 from dock_sim.launch import Graph, node_command, reserve_domain
@@ -61,8 +62,14 @@ def run_graph(args: argparse.Namespace, domain: int) -> int:
           flush=True)
     ok = True
     with Graph(domain, log=log, log_dir=out / 'logs') as graph:
-        recorder = graph.start('recorder_node', node_command('recorder_node', [
-            '-p', f'output:={bag}', '-p', f'storage:={args.storage}']))
+        recorder_args = ['-p', f'output:={bag}', '-p', f'storage:={args.storage}']
+        if args.domain_id is None:
+            # On a domain reserved for it, every publisher is one of the graph's processes, and
+            # they all run with dock_sim's Fast DDS profile (Graph's environment): its heartbeat
+            # period bounds the recorder's wait for samples lost before the stop. On a domain
+            # the user chose, other publishers may join.
+            recorder_args += ['-p', f'repair_window:={fastdds.REPAIR_WINDOW_S!r}']
+        recorder = graph.start('recorder_node', node_command('recorder_node', recorder_args))
         physics = []
         for namespace in names.MODEL_NAMESPACES:
             model = namespace.strip('/')
