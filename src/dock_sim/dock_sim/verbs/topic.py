@@ -9,8 +9,9 @@ from typing import Any
 DISCOVERY_TIMEOUT_S = 10.0
 
 # There is no ros2 daemon to remember the graph, so each listing discovers it anew. Without
-# multicast on the loopback interface, Fast DDS finds the other participants through its
-# periodic unicast announcements, which on this kind of machine took up to about 2 s.
+# multicast on the loopback interface, Fast DDS finds a participant it missed at that one's next
+# periodic announcement: within 0.75 s for dock_sim's processes (their Fast DDS profile
+# announces every 0.5 s), up to about 3 s for other programs' (Fast DDS's default period).
 LIST_SPIN_TIME_S = 3.0
 
 
