@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -237,6 +238,45 @@ def test_services_answer_while_a_fast_run_steps(physics: IdlePhysics) -> None:
 
 
 # -- topics ---------------------------------------------------------------------------------------
+
+def test_a_frozen_subscriber_loses_nothing_and_the_run_goes_on(graph: Graph) -> None:
+    # dock/wrench and dock/state are reliable KEEP_ALL: DDS flow control. A subscriber that
+    # stops reading (frozen here, DDS threads and all) holds the physics node back: it slows as
+    # the samples the reader has not acknowledged pile up (measured: 2,200-4,600 steps in the
+    # first 2-3 s, then slower still) and blocks once they fill the writer's history (Fast
+    # DDS's 5000). Nothing is dropped, and the run goes on when the reader reads again. 20,000
+    # steps do not fit in that history, so the run cannot end while the reader is frozen
+    # (checked: the freeze must hold back a run still going, or it proves nothing).
+    steps, stall = 20_000, 2.0
+    graph.physics_node(duration=steps * 0.001, real_time_factor=0.0)
+    topics = ['/dock/wrench', '/dock/state']
+    echo = graph.echo(*topics)
+    graph.wait_for_matched(echo, topics, STARTUP)
+    client = graph.client()
+    status = client.subscribe('/dock/status')
+    run = start_run(client)
+    graph.wait_until('the first wrench samples', lambda: len(messages(
+        echo.json_lines(), '/dock/wrench')) > 0, 30)
+    echo.popen.send_signal(signal.SIGSTOP)
+    try:
+        deadline = time.monotonic() + stall
+        while time.monotonic() < deadline:
+            client.executor.spin_once(timeout_sec=0.05)
+        during = [values(s) for s in status if values(s)[names.STATUS_KEY_RUN] == str(run)]
+        assert during and names.STATUS_KEY_PUBLISHED not in during[-1], \
+            f'the run ended while no one read: {during[-1:]}'
+    finally:
+        echo.popen.send_signal(signal.SIGCONT)
+    lines = graph.wait_for_lines(echo, 'every sample of the run', lambda ls: len(
+        messages(ls, '/dock/wrench')) >= steps and len(messages(ls, '/dock/state')) >= steps, 60)
+    graph.wait_until('the final status', lambda: (PHYSICS, run) in final_statuses(status), 30,
+                     client)
+    assert int(final_statuses(status)[(PHYSICS, run)][names.STATUS_KEY_PUBLISHED]) == steps
+    for topic in topics:
+        stamps = [m['header']['stamp']['sec'] * 10**9 + m['header']['stamp']['nanosec']
+                  for m in messages(lines, topic)]
+        assert stamps == [i * 1_000_000 for i in range(steps)], topic  # all, in order
+
 
 def test_a_separate_subscriber_receives_wrench_and_state_in_sim_time(graph: Graph) -> None:
     graph.physics_node(duration=SHORT, real_time_factor=0.0, pitch_deg=10.0, publish_clock=True)
