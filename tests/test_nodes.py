@@ -241,10 +241,10 @@ def test_services_answer_while_a_fast_run_steps(physics: IdlePhysics) -> None:
 
 def test_a_frozen_subscriber_loses_nothing_and_the_run_goes_on(graph: Graph) -> None:
     # dock/wrench and dock/state are reliable KEEP_ALL: DDS flow control. A subscriber that
-    # stops reading (frozen here, DDS threads and all) holds the physics node back: it slows as
-    # the samples the reader has not acknowledged pile up (measured: 2,200-4,600 steps in the
-    # first 2-3 s, then slower still) and blocks once they fill the writer's history (Fast
-    # DDS's 5000). Nothing is dropped, and the run goes on when the reader reads again. 20,000
+    # stops reading (frozen here, DDS threads and all) holds the physics node back: it blocks
+    # once the samples the reader has not acknowledged fill the writer's history (Fast DDS's
+    # 5000; measured: 4,700 steps 0.8 s into a freeze on an idle machine, 2,200-4,600 in 2-3 s
+    # on a busy one). Nothing is dropped, and the run goes on when the reader reads again. 20,000
     # steps do not fit in that history, so the run cannot end while the reader is frozen
     # (checked: the freeze must hold back a run still going, or it proves nothing).
     steps, stall = 20_000, 2.0
