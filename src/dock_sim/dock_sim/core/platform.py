@@ -13,7 +13,7 @@ from dock_sim.core.config import SimConfig
 from dock_sim.errors import PhysicsError
 from dock_sim.core.geometry import Array
 from dock_sim.core.linalg3 import (IDENTITY3, ZERO3, Mat3, Vec3, add, column, cross, dot, mat3,
-                                   mat_t_vec, mat_vec, neg, scale, sub, to_array, vec3)
+                                   mat_vec, neg, scale, sub, to_array, vec3)
 from dock_sim.core.models import Layout, RigidBodySpec, build_layout
 
 
@@ -35,11 +35,8 @@ class BodyKinematics(NamedTuple):
     angular_velocity: Vec3
 
 
-class Snapshot(NamedTuple):
-    """One read of the world: chaser, ring and target (or fixed platform), in both forms."""
-
-    kinematics: tuple[BodyKinematics, BodyKinematics, BodyKinematics]
-    states: tuple[BodyState, BodyState, BodyState]
+# One read of the world: chaser, ring and target (or fixed platform), as floats.
+Snapshot = tuple[BodyKinematics, BodyKinematics, BodyKinematics]
 
 
 class Loads(NamedTuple):
@@ -113,16 +110,18 @@ def as_state(body: BodyKinematics) -> BodyState:
 
 def as_states(bodies: tuple[BodyKinematics, ...]) -> tuple[BodyState, ...]:
     """The arrays of some BodyKinematics: views of one array, since numpy's cost is per array,
-    not per element. Its rows are, body after body, position, rotation, velocity, angular
-    velocity."""
-    values: tuple[float, ...] = ()
+    not per element."""
+    values: list[float] = []
     for body in bodies:
-        values += body.position + body.rotation + body.velocity + body.angular_velocity
-    rows = to_array(values).reshape(-1, 3)
-    states = []
-    for i in range(0, len(rows), 6):
-        states.append(BodyState(rows[i], rows[i + 1:i + 4], rows[i + 4], rows[i + 5]))
-    return tuple(states)
+        values += (*body.position, *body.rotation, *body.velocity, *body.angular_velocity)
+    rows = to_array(tuple(values)).reshape(-1, 3)
+    return tuple(state_at(rows, 6 * i) for i in range(len(bodies)))
+
+
+def state_at(rows: Array, first: int) -> BodyState:
+    """The BodyState viewing rows[first:first + 6] of a (n, 3) array: position, rotation
+    (three rows), velocity, angular velocity."""
+    return BodyState(rows[first], rows[first + 1:first + 4], rows[first + 4], rows[first + 5])
 
 
 def as_kinematics(state: BodyState) -> BodyKinematics:
@@ -288,20 +287,40 @@ class DockingPlatform:
         return as_state(self.body_kinematics(body))
 
     def snapshot(self) -> Snapshot:
-        """Chaser, ring and target (or fixed platform), read once, as floats and as arrays."""
-        chaser = self.body_kinematics(self.chaser_id)
-        ring = self.body_kinematics(self.ring_id)
-        if self.target_id is None:
-            chaser_state, ring_state = as_states((chaser, ring))
-            return Snapshot((chaser, ring, self._fixed_target),
-                            (chaser_state, ring_state, self._fixed_target_state))
-        target = self.body_kinematics(self.target_id)
-        chaser_state, ring_state, target_state = as_states((chaser, ring, target))
-        return Snapshot((chaser, ring, target), (chaser_state, ring_state, target_state))
+        """Chaser, ring and target (or fixed platform), read once, as floats."""
+        return (self.body_kinematics(self.chaser_id), self.body_kinematics(self.ring_id),
+                self.body_kinematics(self.target_id))
 
     def states(self) -> tuple[BodyState, BodyState, BodyState]:
         """Chaser, ring and target (or fixed platform) states."""
-        return self.snapshot().states
+        return self.with_states(self.snapshot(), ())[1]
+
+    def with_states(self, snapshot: Snapshot, values: tuple[float, ...]) -> tuple[
+            Array, tuple[BodyState, BodyState, BodyState]]:
+        """`values` (a multiple of three floats) as an array, and the snapshot as BodyStates,
+        all views of one array: numpy's cost is per array, not per element, and so is
+        struct's, which packs the floats of every body in one call. The bodies' rows follow
+        the values, in state_at's order."""
+        chaser, ring, target = snapshot
+        first = len(values) // 3
+        if self.target_id is None:
+            array = to_array((*values,
+                              *chaser.position, *chaser.rotation, *chaser.velocity,
+                              *chaser.angular_velocity,
+                              *ring.position, *ring.rotation, *ring.velocity,
+                              *ring.angular_velocity))
+            rows = array.reshape(-1, 3)
+            return array, (state_at(rows, first), state_at(rows, first + 6),
+                           self._fixed_target_state)
+        array = to_array((*values,
+                          *chaser.position, *chaser.rotation, *chaser.velocity,
+                          *chaser.angular_velocity,
+                          *ring.position, *ring.rotation, *ring.velocity, *ring.angular_velocity,
+                          *target.position, *target.rotation, *target.velocity,
+                          *target.angular_velocity))
+        rows = array.reshape(-1, 3)
+        return array, (state_at(rows, first), state_at(rows, first + 6),
+                       state_at(rows, first + 12))
 
     def kinetic_energy(self, states: tuple[BodyState, ...]) -> float:
         """Translational plus rotational kinetic energy of the moving bodies, J."""
@@ -312,8 +331,13 @@ class DockingPlatform:
         total = 0.0
         for (mass, (i0, i1, i2)), body in zip(self._moving, bodies):
             vx, vy, vz = body.velocity
-            # Rotational energy takes the angular velocity in the principal (body) axes.
-            w0, w1, w2 = mat_t_vec(body.rotation, body.angular_velocity)
+            # Rotational energy takes the angular velocity in the principal (body) axes:
+            # R^T w, written out.
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = body.rotation
+            wx, wy, wz = body.angular_velocity
+            w0 = r0 * wx + r3 * wy + r6 * wz
+            w1 = r1 * wx + r4 * wy + r7 * wz
+            w2 = r2 * wx + r5 * wy + r8 * wz
             total += 0.5 * mass * (vx * vx + vy * vy + vz * vz)
             total += 0.5 * (i0 * w0 * w0 + i1 * w1 * w1 + i2 * w2 * w2)
         return total
@@ -344,9 +368,7 @@ class DockingPlatform:
         Returns the Loads, then force and torque (about the centre of mass, dock_world) on the
         chaser, on the ring and on the target.
         """
-        states = (chaser, ring, target)
-        step = self.evaluate(Snapshot(
-            (as_kinematics(chaser), as_kinematics(ring), as_kinematics(target)), states))
+        step = self.evaluate((as_kinematics(chaser), as_kinematics(ring), as_kinematics(target)))
         loads = Loads(force=np.array(step.force), torque=np.array(step.torque),
                       leg_force=np.array(step.leg_force), leg_stroke=np.array(step.leg_stroke),
                       contact_vertices=step.contact_vertices,
@@ -357,29 +379,35 @@ class DockingPlatform:
 
     def evaluate(self, snapshot: Snapshot) -> StepLoads:
         """loads() as floats, at a snapshot: what Simulation.step() applies each step."""
-        chaser, ring, target = snapshot.kinematics
+        chaser, ring, target = snapshot
         port_origin = (self._fixed_port_origin if self.target_id is None
                        else self._port_origin(target))
         if self.latched:
             iface = self._latch(chaser, ring, port_origin)
         else:
-            iface = self._contact(snapshot, port_origin)
+            iface = self._contact(chaser, ring, port_origin)
         legs = self._legs(ring, target)
-        force = iface.force
+        # The sums written out: the helpers' calls would cost more than their additions.
+        fx, fy, fz = iface.force
+        lfx, lfy, lfz = legs.ring_force
+        itx, ity, itz = iface.torque_ring
+        ltx, lty, ltz = legs.ring_torque
         return StepLoads(
-            force=force, torque=iface.torque_port, leg_force=legs.force, leg_stroke=legs.stroke,
-            contact_vertices=iface.bearing, stored_energy=iface.stored + legs.stored,
+            force=iface.force, torque=iface.torque_port, leg_force=legs.force,
+            leg_stroke=legs.stroke, contact_vertices=iface.bearing,
+            stored_energy=iface.stored + legs.stored,
             dissipation_rate=iface.dissipating + legs.dissipating,
-            chaser_force=neg(force), chaser_torque=iface.torque_chaser,
-            ring_force=add(force, legs.ring_force),
-            ring_torque=add(iface.torque_ring, legs.ring_torque),
+            chaser_force=(-fx, -fy, -fz), chaser_torque=iface.torque_chaser,
+            ring_force=(fx + lfx, fy + lfy, fz + lfz),
+            ring_torque=(itx + ltx, ity + lty, itz + ltz),
             target_force=legs.base_force, target_torque=legs.base_torque)
 
     def _port_origin(self, target: BodyKinematics) -> Vec3:
         """The target port origin (the target ring's design centre), dock_world."""
         return sub(target.position, mat_vec(target.rotation, self._target_com_from_port))
 
-    def _contact(self, snapshot: Snapshot, port_origin: Vec3) -> InterfaceLoad:
+    def _contact(self, chaser_k: BodyKinematics, ring_k: BodyKinematics,
+                 port_origin: Vec3) -> InterfaceLoad:
         """Ring-ring contact before capture.
 
         Each chaser polygon vertex that has passed the target ring's face plane inside the face
@@ -388,7 +416,6 @@ class DockingPlatform:
         REFERENCE.md; the contact ends when the penetration, not the force, returns to zero).
         It runs only until capture, so it stays vectorised over the vertices.
         """
-        chaser_k, ring_k, _ = snapshot.kinematics
         normal = column(ring_k.rotation, 0)
         # Cheap test first: can any chaser vertex reach the face plane at all? A vertex lies
         # at most `reach` times the sine of the ring planes' relative tilt out of its plane.
@@ -399,7 +426,7 @@ class DockingPlatform:
         if dot(sub(centre, ring_k.position), normal) + lean <= 0.0:
             return _NO_LOAD
 
-        chaser, ring, _ = snapshot.states
+        chaser, ring = as_states((chaser_k, ring_k))
         from_chaser = self._chaser_vertices @ chaser.rotation.T
         from_ring = from_chaser + (chaser.position - ring.position)
         local = from_ring @ ring.rotation
@@ -466,9 +493,16 @@ class DockingPlatform:
         # vertex separation is d_i = e + E v_i, with e = p_c - p_r - R_r g and E = R_c - M,
         # M = R_r G; its rate is d'_i = e' + E' v_i, with e' = v_c - v_r - w_r x (R_r g) and
         # E' = [w_c]x R_c - [w_r]x M.
-        ox, oy, oz = mat_vec(ring.rotation, self._anchor_offset)
-        lx, ly, lz = sub(chaser.position, ring.position)
-        vx, vy, vz = sub(chaser.velocity, ring.velocity)
+        gx, gy, gz = self._anchor_offset
+        pcx, pcy, pcz = chaser.position
+        prx, pry, prz = ring.position
+        vcx, vcy, vcz = chaser.velocity
+        vrx, vry, vrz = ring.velocity
+        ox = r0 * gx + r1 * gy + r2 * gz
+        oy = r3 * gx + r4 * gy + r5 * gz
+        oz = r6 * gx + r7 * gy + r8 * gz
+        lx, ly, lz = pcx - prx, pcy - pry, pcz - prz
+        vx, vy, vz = vcx - vrx, vcy - vry, vcz - vrz
         ex, ey, ez = lx - ox, ly - oy, lz - oz
         ux = vx - (wry * oz - wrz * oy)
         uy = vy - (wrz * ox - wrx * oz)
@@ -558,7 +592,7 @@ class DockingPlatform:
 
         # The forces act at the chaser vertices p_c + R_c v_i: about the ring's centre and the
         # port origin, their moment is (p_c - that point) x (total force) + own.
-        tx, ty, tz = sub(chaser.position, port_origin)
+        tx, ty, tz = pcx - port_origin[0], pcy - port_origin[1], pcz - port_origin[2]
         return InterfaceLoad(
             force=(fx, fy, fz),
             torque_ring=((ly * fz - lz * fy) + own_x, (lz * fx - lx * fz) + own_y,
@@ -613,8 +647,10 @@ class DockingPlatform:
         # Each leg is a two-force member along its span, so about the target's centre of mass
         # its pull has the moment (p_ring - p_target + arm) x pull: the legs' torques on the
         # base and on the ring differ by (p_ring - p_target) x (total pull).
-        base_torque = add(cross(sub(ring.position, target.position), (fx, fy, fz)),
-                          (mx, my, mz))
+        tx, ty, tz = target.position
+        lx, ly, lz = px - tx, py - ty, pz - tz
+        base_torque = ((ly * fz - lz * fy) + mx, (lz * fx - lx * fz) + my,
+                       (lx * fy - ly * fx) + mz)
         return LegLoads(tuple(leg_force), tuple(leg_stroke), (-fx, -fy, -fz), (-mx, -my, -mz),
                         (fx, fy, fz), base_torque,
                         0.5 * k * stroke_sq - preload * stroke_sum, c * rate_sq)
@@ -645,7 +681,7 @@ class DockingPlatform:
         time step."""
         c = self._client
         world = pybullet.WORLD_FRAME
-        chaser, ring, target = snapshot.kinematics
+        chaser, ring, target = snapshot
         pybullet.applyExternalForce(self.chaser_id, -1, loads.chaser_force, chaser.position,
                                     world, c)
         pybullet.applyExternalTorque(self.chaser_id, -1, loads.chaser_torque, world, c)

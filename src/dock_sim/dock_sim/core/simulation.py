@@ -14,7 +14,7 @@ from dock_sim.core import equations
 from dock_sim.core.config import Model, SimConfig
 from dock_sim.errors import DivergenceError
 from dock_sim.core.geometry import Array
-from dock_sim.core.linalg3 import dot, mat_t_vec, to_array
+from dock_sim.core.linalg3 import dot, mat_t_vec
 from dock_sim.core.platform import BodyState, DockingPlatform
 
 
@@ -186,7 +186,7 @@ class Simulation:
         snapshot = platform.snapshot()
         loads = platform.evaluate(snapshot)
 
-        kinetic = platform.kinetic_energy_of(snapshot.kinematics)
+        kinetic = platform.kinetic_energy_of(snapshot)
         total = kinetic + loads.stored_energy
         # A NaN or an infinity anywhere in the sum makes the sum non-finite.
         if not math.isfinite(total + sum(loads.force) + sum(loads.torque)):
@@ -197,18 +197,18 @@ class Simulation:
                    f'time_step or contact.stiffness')
 
         # The docking wrench in target_port axes.
-        rotation = snapshot.kinematics[2].rotation
+        rotation = snapshot[2].rotation
         force = mat_t_vec(rotation, loads.force)
         torque = mat_t_vec(rotation, loads.torque)
         magnitude = math.sqrt(dot(force, force))
         if magnitude > self.peak_force:
             self.peak_force = magnitude
             self.peak_force_time = t
-        chaser, ring, target = snapshot.states
+        # One array holds the four outputs and the moving bodies' states: numpy's cost is per
+        # array, not per element.
+        values, (chaser, ring, target) = platform.with_states(
+            snapshot, (*force, *torque, *loads.leg_force, *loads.leg_stroke))
         self._update_phase(t, chaser, ring, loads.contact_vertices, magnitude)
-
-        # One array holds the four outputs: numpy's cost is per array, not per element.
-        values = to_array(force + torque + loads.leg_force + loads.leg_stroke)
         sample = Sample(t, self.phase, values[0:3], values[3:6], values[6:12], values[12:18],
                         chaser, ring, target,
                         Energy(kinetic, loads.stored_energy, self._dissipated))
