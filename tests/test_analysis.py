@@ -226,6 +226,24 @@ def test_statuses_are_placed_by_run_number_not_receive_time(
     assert not content.partial, content.notes
 
 
+def test_a_model_without_any_status_is_partial_where_others_have_theirs(
+        tmp_path: Path, messages: list[dock_bags.Message]) -> None:
+    # A physics node killed before the recorder took its dock/status topic leaves wrenches but
+    # no status at all; the other model's statuses show that statuses were being recorded.
+    lost = '/two_body/' + names.STATUS_TOPIC
+    content = read_bag(dock_bags.write_bag(tmp_path / 'bag',
+                                           [m for m in messages if m.topic != lost]))
+    rows = measure(content).runs
+    assert {r.model for r in rows if r.wrench_published is None} == {'two_body'}
+    assert content.partial
+    assert sum('two_body: no final dock/status' in note for note in content.notes) == 2
+    # Without a status on any topic the bag was recorded without them: whole, not partial.
+    none = [m for m in messages if not m.topic.endswith('/' + names.STATUS_TOPIC)]
+    bare = read_bag(dock_bags.write_bag(tmp_path / 'bare', none))
+    measure(bare)
+    assert not bare.partial, bare.notes
+
+
 def test_settling_time_is_when_force_stays_in_the_band() -> None:
     t = np.arange(8) * 0.1
     force = np.array([0.0, 100.0, 50.0, 3.0, 1.0, 2.5, 1.0, 0.5])

@@ -28,6 +28,10 @@ def measure(content: BagContent) -> Analysis:
     found = scenarios(content)
     rows: list[RunMetrics] = []
     comparisons: list[Comparison] = []
+    # Every physics node reports on dock/status; where the bag has any, a run without its
+    # final status lost it (a node killed before the recorder took its status topic, say). A
+    # bag with no status at all was recorded without them, and its runs are whole as they are.
+    statuses_recorded = any(content.statuses.values())
     for scenario in found:
         mine = {model: run_metrics(scenario.name, run) for model, run in scenario.runs.items()}
         rows += mine.values()
@@ -38,7 +42,7 @@ def measure(content: BagContent) -> Analysis:
                     f'{scenario.name}/{row.model}: the physics node published '
                     f'{row.wrench_published} wrench messages, the bag holds '
                     f'{row.wrench_messages}')
-            elif row.wrench_published is None and content.statuses.get(row.model):
+            elif row.wrench_published is None and statuses_recorded:
                 # Only the final status of a run carries wrench_published.
                 content.partial = True
                 content.notes.append(
