@@ -93,6 +93,8 @@ class NodeProcess:
         self.argv = list(argv)
         self.stdout_path = workdir / f'{name}.stdout'
         self.stderr_path = workdir / f'{name}.stderr'
+        self._parsed: list[dict[str, Any]] = []
+        self._parsed_bytes = 0
         with open(self.stdout_path, 'wb') as out, open(self.stderr_path, 'wb') as err:
             self.popen = subprocess.Popen(self.argv, stdout=out, stderr=err, env=dict(env),
                                           cwd=ROOT, start_new_session=True)
@@ -108,12 +110,16 @@ class NodeProcess:
         return self.stderr_path.read_text(errors='replace')
 
     def json_lines(self) -> list[dict[str, Any]]:
-        """Complete JSON lines printed so far (the last line may still be half written)."""
-        lines = []
-        for line in self.stdout().splitlines(keepends=True):
-            if line.endswith('\n') and line.startswith('{'):
-                lines.append(json.loads(line))
-        return lines
+        """Complete JSON lines printed so far (a line still half written waits for the next
+        call). Each call parses only what was printed since the last: waits poll this."""
+        with open(self.stdout_path, 'rb') as out:
+            out.seek(self._parsed_bytes)
+            chunk = out.read()
+        complete = chunk.rfind(b'\n') + 1
+        self._parsed.extend(json.loads(line) for line in chunk[:complete].splitlines()
+                            if line.startswith(b'{'))
+        self._parsed_bytes += complete
+        return list(self._parsed)
 
     def wait(self, timeout: float) -> int:
         try:
