@@ -40,7 +40,7 @@ from dock_interfaces_py import names
 from dock_interfaces_py.qos import TOPIC_QOS
 from dock_interfaces_py.ros import qos_profile
 from dock_sim import fastdds, launch
-from dock_sim.launch import OFF_HOST_DISCOVERY
+from dock_sim.launch import OFF_HOST_DISCOVERY, ros_arg
 from dock_sim.nodes.introspection import contract_topic, interface_class, to_plain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,17 +58,6 @@ class GraphError(AssertionError):
 def reserve_domain() -> tuple[int, IO[str]]:
     """Lock a free ROS_DOMAIN_ID (dock_sim.launch); the lock lasts while the file is open."""
     return launch.reserve_domain(next(_graphs))
-
-
-def ros_arg(value: object) -> str:
-    """A value in the YAML form `-p name:=value` parses back to the same ROS type."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(ros_arg(v) for v in value) + ']'
-    return str(value)
 
 
 def topic_spec(topic: str) -> tuple[type, Any]:

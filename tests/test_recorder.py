@@ -26,7 +26,8 @@ from dock_interfaces_py import names
 from dock_interfaces_py.markers import ScenarioMarker
 from dock_sim import fastdds
 from dock_sim.bag.writer import OPEN_DIR
-from graph import Graph, NodeProcess, ros_arg
+from dock_sim.launch import ros_arg
+from graph import Graph, NodeProcess
 
 PUBLISHER = [sys.executable, '-m', 'dock_sim.bench.wrench_publisher']
 TAKE_LOOP = [sys.executable, '-m', 'dock_sim.bench.take_loop']

@@ -113,6 +113,17 @@ def graph_environment(domain_id: int, base: Mapping[str, str] | None = None) -> 
     return env
 
 
+def ros_arg(value: object) -> str:
+    """A value in the YAML form `-p name:=value` parses back to the same ROS type."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(ros_arg(v) for v in value) + ']'
+    return str(value)
+
+
 def node_command(module: str, ros_args: Sequence[str] = ()) -> list[str]:
     """`python -m dock_sim.nodes.<module> --ros-args ...` in this interpreter."""
     command = [sys.executable, '-m', f'dock_sim.nodes.{module}']

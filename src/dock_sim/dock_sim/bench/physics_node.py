@@ -27,7 +27,7 @@ from dock_sim.errors import BenchError
 from dock_sim.bench.registry import BenchOptions, CaseResult, RowResult, status_of, summarise
 from dock_sim.core.config import SimConfig, default_config_dir, load_sim_config
 from dock_sim.core.scenarios import load_scenarios
-from dock_sim.launch import Graph, NodeProcess, node_command
+from dock_sim.launch import Graph, NodeProcess, node_command, ros_arg
 
 ROW = 'physics_node'
 MODELS = ('equivalent', 'two_body')
@@ -75,20 +75,9 @@ def case_setups(duration: float) -> dict[str, tuple[SimConfig, list[str]]]:
                         '-p', 'real_time_factor:=0.0', '-p', 'min_subscribers:=1',
                         '-p', 'subscriber_timeout:=60.0']
             for key, value in overrides.items():
-                ros_args += ['-p', f'{key}:={ros_value(value)}']
+                ros_args += ['-p', f'{key}:={ros_arg(value)}']
             setups[f'{model}/{scenario.name}'] = (config, ros_args)
     return setups
-
-
-def ros_value(value: object) -> str:
-    """A value as `-p name:=value` parses it back with the same ROS type."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(ros_value(v) for v in value) + ']'
-    return str(value)
 
 
 def measure_case(domain: int, name: str, config: SimConfig, ros_args: list[str],
