@@ -254,6 +254,9 @@ def test_a_frozen_subscriber_loses_nothing_and_the_run_goes_on(graph: Graph) -> 
     graph.wait_for_matched(echo, topics, STARTUP)
     client = graph.client()
     status = client.subscribe('/dock/status')
+    # The latched idle status: the client's status reader is matched before the run starts.
+    graph.wait_until('the idle status', lambda: any(s['message'] == 'idle' for s in status),
+                     STARTUP, client)
     run = start_run(client)
     graph.wait_until('the first wrench samples', lambda: len(messages(
         echo.json_lines(), '/dock/wrench')) > 0, 30)
