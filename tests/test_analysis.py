@@ -415,6 +415,11 @@ def test_outputs(analysis) -> None:
     assert '37500' in report and '3.75e+04' in report
     assert f'{max(r.peak_force_n for r in result.runs):.4g} N' in report
     assert '](fig_00_case1.png)' in report and 'NRMSE' in report
+    # Each run's row gives the bag's sampled peak, then the node's inner-step peak.
+    assert '| peak \\|F\\| (N) | inner-step peak \\|F\\| (N) |' in report
+    for row in result.runs:
+        assert (f'| {row.model} | {row.peak_force_n:.6g} | {row.status_peak_force_n:.6g} |'
+                in report)
     summary = (out / 'summary.md').read_text()
     assert summary.count('| case1 |') == 3  # two run rows and one comparison row
 

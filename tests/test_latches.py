@@ -94,7 +94,7 @@ def test_the_defaults_trip_the_shifted_striker_and_capture_needs_every_latch() -
     config = SimConfig.from_params(BASE)
     chaser, ring = start(config)
     latches = Latches(config)
-    assert latches.states() == (names.LATCH_OPEN,) * 3
+    assert latches.states(0.0) == (names.LATCH_OPEN,) * 3
     assert latches.trip(moved(chaser, SHIFT, ROLL), as_kinematics(ring), 0.5) == (0, 1, 2)
     assert latches.captured and latches.trip_times == [0.5, 0.5, 0.5]
     # Farther out than the trigger height: nothing trips.
@@ -118,7 +118,7 @@ def hold(config: SimConfig, back: float, side: tuple[float, float],
         latches.advance(t)
         load = latches.load(pulled, as_kinematics(ring), (0.0, 0.0, 0.0))
         assert load.bearing == 0
-        out.append((latches.states(), load.force, load.stored))
+        out.append((latches.states(t), load.force, load.stored))
     return out
 
 

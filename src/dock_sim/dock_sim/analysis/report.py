@@ -236,7 +236,11 @@ def write_report(out: Path, content: BagContent, scenarios: list[Scenario],
              'their settle fraction of their peaks for the hold time, with the residual motion '
              'energy under its fraction of eq (6) (the `settle.*` parameters); residual is that '
              'energy at the end of the run, as a fraction of eq (6). NRMSE is the rms '
-             'difference from the two-body model normalised by the two-body peak |F|.', '']
+             'difference from the two-body model normalised by the two-body peak |F|. '
+             'Peak |F| is the largest published sample (one per publish period); the '
+             'inner-step peak is the physics node\'s own, tracked at every inner step with '
+             'the parabola through the top three, so it is the larger when the top falls '
+             'between published samples (TABLE II case 1: about 1.4 %).', '']
     if content.partial:
         lines += ['**Partial result**: the bag holds less than its runs published, or could not '
                   'be read whole; see the notes at the end.', '']
@@ -249,13 +253,14 @@ def write_report(out: Path, content: BagContent, scenarios: list[Scenario],
                 f'`{k}` = {v}' for k, v in sorted(scenario.parameters.items())) + '.', '']
         if scenario.outcome:
             lines += [f'Outcome reported by the scenario node: {scenario.outcome}.', '']
-        header = ['model', 'peak |F| (N)', 'paper peak (N)', 'peak time (s)',
-                  'settle time (s)', 'residual', 'captured', 'final phase', 'dissipated (J)',
-                  'eq (6) expected (J)', 'wrench messages']
+        header = ['model', 'peak |F| (N)', 'inner-step peak |F| (N)', 'paper peak (N)',
+                  'peak time (s)', 'settle time (s)', 'residual', 'captured', 'final phase',
+                  'dissipated (J)', 'eq (6) expected (J)', 'wrench messages']
         lines.append(_markdown(header, [
-            (r.model, r.peak_force_n, paper, r.peak_force_time_s, r.settle_time_s,
-             r.residual_energy_fraction, r.captured, r.final_phase, r.dissipated_energy_j, r.expected_dissipated_energy_j,
-             r.wrench_messages) for r in mine]))
+            (r.model, r.peak_force_n, r.status_peak_force_n, paper, r.peak_force_time_s,
+             r.settle_time_s, r.residual_energy_fraction, r.captured, r.final_phase,
+             r.dissipated_energy_j, r.expected_dissipated_energy_j, r.wrench_messages)
+            for r in mine]))
         for c in comparisons:
             if c.scenario == scenario.name:
                 lines += [f'{c.model} against {c.reference}: NRMSE of the axial force '

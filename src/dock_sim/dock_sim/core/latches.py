@@ -191,12 +191,12 @@ class Latches:
     def closing_time(self) -> float:
         return self._closing_time
 
-    def states(self, time: float | None = None) -> tuple[str, ...]:
-        """Each latch's state at sim time `time` (default: the last `advance`), in latch
-        order: names.LATCH_OPEN, LATCH_CLOSING or LATCH_CLOSED."""
-        now = self._time if time is None else time
+    def states(self, time: float) -> tuple[str, ...]:
+        """Each latch's state at sim time `time`, in latch order: names.LATCH_OPEN,
+        LATCH_CLOSING or LATCH_CLOSED. The time is explicit: the last `advance` is the start
+        of the last inner step, one inner step before the end of an outer step."""
         return tuple(names.LATCH_OPEN if t is None
-                     else names.LATCH_CLOSED if now - t >= self._closing_time
+                     else names.LATCH_CLOSED if time - t >= self._closing_time
                      else names.LATCH_CLOSING for t in self.trip_times)
 
     def advance(self, time: float) -> None:
