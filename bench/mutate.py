@@ -5,6 +5,13 @@
     ./dev mutate --summary        # only print the summary of the results so far
     ./dev mutate --jobs 2         # mutants in parallel (default 1: the machine is shared)
     ./dev mutate -- 'dock_sim.core.models*'   # only these mutants (mutmut's name patterns)
+    ./dev mutate --sample 0.04    # a reproducible 4 % random sample of every file's mutants
+
+A whole run costs about a day on 2 cores: a mutant that survives runs every test that reaches
+its function, and the core's functions are reached by most of the selection (about 18 min of
+tests under mutmut). `--sample F` runs, and summarises, only the mutants whose name hashes
+below F (SHA-256 of the name, first 8 bytes, over 2^64): the same mutants on every tree that
+has them, drawn alike from every file, so the sample's kill rate estimates the whole one.
 
 mutmut imports the code it mutates from `src/<package>`, so this copies the two packages flat
 into the work tree `.mutmut/` (src/dock_sim, src/dock_interfaces_py), with tests/ and config/,
@@ -16,7 +23,9 @@ files are mutated, which tests run). Results stay in `.mutmut/mutants/` between 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -64,6 +73,28 @@ def results() -> dict[str, dict[str, str]]:
     return out
 
 
+def in_sample(name: str, fraction: float) -> bool:
+    """Whether mutant `name` is in the `fraction` sample: a fixed draw, by the name's hash."""
+    draw = int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], 'big') / 2.0 ** 64
+    return draw < fraction
+
+
+def sampled(by_file: dict[str, dict[str, str]], fraction: float) -> dict[str, dict[str, str]]:
+    return {name: {k: s for k, s in statuses.items() if in_sample(k, fraction)}
+            for name, statuses in by_file.items()}
+
+
+def wilson_lower_bound(killed: int, n: int, z: float = 1.96) -> float:
+    """The lower end of the Wilson score interval (95 % at z 1.96) for a kill rate killed/n
+    measured on a random sample: the interval stays inside [0, 1] near a rate of 1."""
+    if n == 0:
+        return float('nan')
+    p = killed / n
+    centre = p + z * z / (2 * n)
+    spread = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (centre - spread) / (1 + z * z / n)
+
+
 def summary(by_file: dict[str, dict[str, str]]) -> str:
     """A Markdown table of the counts per file, then every mutant not killed."""
     lines = ['| file | mutants | killed | survived | other | killed % |',
@@ -86,23 +117,65 @@ def _row(name: str, counts: Counter[str]) -> str:
     return f'| {name} | {n} | {killed} | {survived} | {n - killed - survived} | {share} |'
 
 
+def sample_note(by_file: dict[str, dict[str, str]], fraction: float) -> str:
+    """The sample's kill rate, with timeouts counted as killed (the tests did not pass), and
+    the lower end of its 95 % interval."""
+    done = Counter(s for statuses in by_file.values() for s in statuses.values()
+                   if s != 'not checked')
+    n = sum(done.values())
+    caught = done['killed'] + done['timeout'] + done['segfault']
+    return (f'\nSample {fraction:g}: {n} mutants run, {caught} killed or timed out '
+            f'({100.0 * caught / n if n else float("nan"):.1f} %; 95 % lower bound '
+            f'{100.0 * wilson_lower_bound(caught, n):.1f} %, before the survivors judged '
+            f'equivalent are set aside).\n')
+
+
+def run_mutmut(jobs: int, names: list[str]) -> int:
+    mutmut = Path(sys.executable).with_name('mutmut')
+    command = ['nice', '-n', '10', str(mutmut), 'run', '--max-children', str(jobs), *names]
+    status = subprocess.run(command, cwd=WORK, check=False).returncode
+    if status != 0:
+        print(f'mutate: mutmut run exited {status}', file=sys.stderr)
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--fresh', action='store_true', help='forget earlier results')
     parser.add_argument('--summary', action='store_true', help='only print the summary')
     parser.add_argument('--jobs', type=int, default=1, help='mutants run in parallel')
+    parser.add_argument('--sample', type=float, metavar='F',
+                        help='only the mutants of the fixed sample F, in (0, 1]')
     parser.add_argument('mutants', nargs='*', help='mutmut name patterns (default: all)')
     args = parser.parse_args(argv)
+    if args.sample is not None and not 0.0 < args.sample <= 1.0:
+        parser.error(f'--sample {args.sample}: a fraction in (0, 1] is needed')
+    if args.sample is not None and args.mutants:
+        parser.error('--sample draws from every mutant: give no name patterns with it')
     if not args.summary:
         prepare(args.fresh)
-        mutmut = Path(sys.executable).with_name('mutmut')
-        command = ['nice', '-n', '10', str(mutmut), 'run', '--max-children', str(args.jobs),
-                   *args.mutants]
-        status = subprocess.run(command, cwd=WORK, check=False).returncode
-        if status != 0:
-            print(f'mutate: mutmut run exited {status}', file=sys.stderr)
-            return status
-    text = summary(results())
+        if args.sample is not None and not results():
+            # mutmut lists a tree's mutants only once it has generated them: a first run of
+            # the cheapest file's mutants does that.
+            status = run_mutmut(args.jobs, ['dock_sim.core.equations.*'])
+            if status != 0:
+                return status
+        names = args.mutants
+        if args.sample is not None:
+            names = [k for statuses in sampled(results(), args.sample).values()
+                     for k, s in statuses.items() if s == 'not checked']
+            if not names:
+                print('mutate: every mutant of the sample has a result', file=sys.stderr)
+        if args.sample is None or names:
+            status = run_mutmut(args.jobs, names)
+            if status != 0:
+                return status
+    by_file = results()
+    if args.sample is not None:
+        by_file = sampled(by_file, args.sample)
+    text = summary(by_file)
+    if args.sample is not None:
+        text += sample_note(by_file, args.sample)
     (WORK / 'summary.md').write_text(text)
     sys.stdout.write(text)
     return 0

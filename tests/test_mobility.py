@@ -16,6 +16,9 @@ CONFIGS = [
     {'target.mass': 16000.0, 'target.inertia': (22400.0, 155400.0, 155400.0)},  # heavy target
     {'chaser.port_offset': 1.5, 'target.port_offset': 8.0,     # short chaser, long target
      'chaser.inertia': (3000.0, 20000.0, 26000.0)},            # and unequal pitch / yaw
+    # Centres of mass near the ports: the body's best offset, 0.50 m, is more than the two
+    # port offsets' sum less 1 m, so the search must reach past that.
+    {'chaser.port_offset': 1.0, 'target.port_offset': 0.2},
 ]
 
 
