@@ -9,7 +9,7 @@ import pytest
 
 from dock_sim.core.config import SimConfig
 from dock_sim.core.simulation import RunResult, run
-from dock_sim.equivalence import COMPONENTS, compare_wrenches, rocking_period
+from dock_sim.equivalence import COMPONENTS, axial_shift, compare_wrenches, rocking_period
 
 
 def wrench(result: RunResult) -> np.ndarray:
@@ -61,6 +61,23 @@ def test_rocking_period_of_a_decaying_sine() -> None:
     x = 800.0 * np.exp(-t / 40.0) * np.sin(2 * math.pi * t / 14.6 + 0.3) + 5.0
     assert rocking_period(t, x, 1.0) == pytest.approx(14.6, rel=0.01)
     assert rocking_period(t[:10000], x[:10000], 1.0) is None   # under one period
+
+
+@pytest.mark.unit
+def test_rocking_period_interpolates_each_crossing_between_its_two_samples() -> None:
+    # 7.3 samples a period: a crossing taken at its sample would be up to 0.1 s off, but the
+    # line through the two samples around it puts it within 1e-5 of the period (measured
+    # 1.6e-6); a wrong neighbour in that line is 5.6e-4 off.
+    t = np.arange(0.0, 8 * 1.37, 0.1)
+    x = np.sin(2 * math.pi * t / 1.37)
+    assert rocking_period(t, x, 0.0) == pytest.approx(1.37, rel=1e-5)
+
+
+@pytest.mark.unit
+def test_axial_shift_of_samples_without_a_time_step_is_zero() -> None:
+    # Two samples at one time give no time step to count lags in: no shift, not 1 / 0.
+    pulse = np.array([0.0, 1.0, 3.0, 1.0, 0.0])
+    assert axial_shift(np.zeros(5), pulse, np.roll(pulse, 1)) == (0.0, 0)
 
 
 @pytest.mark.slow
