@@ -45,8 +45,20 @@ def test_wilson_lower_bound_by_value(killed: int, n: int, lower: float) -> None:
     assert mutate.wilson_lower_bound(killed, n) == pytest.approx(lower, abs=5e-5)
 
 
-def test_the_sample_note_counts_timeouts_as_killed_and_leaves_out_the_unrun() -> None:
-    by_file = {'a.py': {'m1': 'killed', 'm2': 'timeout', 'm3': 'survived', 'm4': 'not checked'}}
+def test_the_sample_note_counts_too_slow_as_killed_and_leaves_out_the_unrun() -> None:
+    # mutmut's own timeouts are a CPU limit a fixture can reach: not a verdict, run again.
+    by_file = {'a.py': {'m1': 'killed', 'm2': 'too slow', 'm3': 'survived', 'm4': 'not checked',
+                        'm5': 'timeout'}}
     note = mutate.sample_note(by_file, 0.04)
-    assert '3 mutants run, 2 killed or timed out (66.7 %' in note
+    assert '3 mutants run, 2 killed (or too slow) (66.7 %' in note
     assert f'lower bound {100 * mutate.wilson_lower_bound(2, 3):.1f} %' in note
+
+
+def test_a_sample_stopped_early_is_the_sample_of_its_first_unrun_draw() -> None:
+    names = sorted(NAMES[:400], key=mutate.draw)
+    ran = {n: 'killed' for n in names[:150]}
+    by_file = {'a.py': {**ran, **{n: 'not checked' for n in names[150:]}}}
+    complete = mutate.complete_fraction(by_file)
+    assert complete == mutate.draw(names[150])
+    assert set(mutate.sampled(by_file, complete)['a.py']) == set(names[:150])
+    assert mutate.complete_fraction({'a.py': ran}) == 1.0
