@@ -531,3 +531,32 @@ def test_scenario_list_errors_in_full() -> None:
     chosen = parse_scenarios({'scenario_names': ['a'], 'a.pitch_deg': 1.0,
                               'b.pitch_deg': 2.0}, names_override=('b',))
     assert [(s.name, s.as_dict()) for s in chosen] == [('b', {'pitch_deg': 2.0})]
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('overrides, message', [
+    ({'ring.mass': 600.0, 'target.mass': 1000.0},
+     'ring.mass: 600.0 rejected; allowed: below half of target.mass (500 kg), since '
+     'target.mass includes the ring'),
+    ({'ring.diameter': 1.2, 'ring.face_width': 0.7},
+     'ring.face_width: 0.7 rejected; allowed: below the ring radius (0.6 m)'),
+    ({'buffer.stroke_min': -0.2},
+     'buffer.stroke_min: -0.2 rejected; allowed: above -0.14'),
+    ({'petal.count': 3, 'petal.base_half_angle_deg': 31.0},
+     'petal.base_half_angle_deg: 31.0 rejected; allowed: below 90/petal.count (30 deg), so '
+     'that the two rings\' petals interleave'),
+    ({'petal.base_half_angle_deg': 10.0, 'petal.tip_half_angle_deg': 20.0},
+     'petal.tip_half_angle_deg: 20.0 rejected; allowed: at most petal.base_half_angle_deg '
+     '(10 deg)'),
+    ({'petal.height': 1.0, 'petal.inclination_deg': 60.0},
+     'petal.height: 1.0 rejected; allowed: below '),
+    ({'time_step': 0.002, 'duration': 0.001},
+     'duration: 0.001 rejected; allowed: at least time_step (0.002 s)'),
+])
+def test_cross_field_errors_in_full(overrides: dict[str, object], message: str) -> None:
+    """Each check across parameters names the one it rejects, its value and the limit the
+    others set (the stroke and petal limits begin as shown; their numbers follow)."""
+    with pytest.raises(ParameterValueError) as err:
+        SimConfig.from_params(overrides)
+    assert str(err.value).startswith(message), str(err.value)
+    assert err.value.name == message.split(':')[0]
