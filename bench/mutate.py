@@ -7,7 +7,7 @@
     ./dev mutate -- 'dock_sim.core.models*'   # only these mutants (mutmut's name patterns)
     ./dev mutate --sample 0.04    # a reproducible 4 % random sample of every file's mutants
 
-A whole run costs about a day on 2 cores: a mutant that survives runs every test that reaches
+A whole run costs about 40 h on 2 cores: a mutant that survives runs every test that reaches
 its function, and the core's functions are reached by most of the selection (about 18 min of
 tests under mutmut). `--sample F` runs, and summarises, only the mutants whose name hashes
 below F (SHA-256 of the name, first 8 bytes, over 2^64): the same mutants on every tree that
