@@ -19,10 +19,11 @@ its fixture runs two 15 s TABLE II runs, so every core mutant ran them first, an
 that a config test kills in a second could time out on mutmut's CPU limit before it got
 there (timeouts, counted as killed, that nothing had checked). The script first runs
 scenarios.py's 53 mutants with mutmut (their tests take a second), which (re)generates the
-mutants and the stats of which tests reach each function; it then runs each sampled mutant's tests itself, in a
-pytest of its own with the mutant switched on (MUTANT_UNDER_TEST, as mutmut's own runner
-does), the fixture-heavy files last, stopping at the first failure, and writes the verdict
-into mutmut's results, so `--summary` and `mutmut show` read it as mutmut's own.
+mutants and the stats of which tests reach each function; it then runs each sampled
+mutant's tests itself, in a pytest of its own with the mutant switched on
+(MUTANT_UNDER_TEST, as mutmut's own runner does), the fixture-heavy files last, stopping at
+the first failure, and writes the verdict into mutmut's results, so `--summary` and
+`mutmut show` read it as mutmut's own.
 
 mutmut imports the code it mutates from `src/<package>`, so this copies the two packages flat
 into the work tree `.mutmut/` (src/dock_sim, src/dock_interfaces_py), with tests/ and config/,
@@ -37,8 +38,8 @@ import argparse
 import hashlib
 import json
 import math
-import shutil
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -72,6 +73,8 @@ FIXTURE_HEAVY = ('tests/test_golden.py', 'tests/test_analysis.py')
 TIMEOUT_FACTOR = 3.0
 FIXTURE_ALLOWANCE_S = 600.0
 EXIT_TOO_SLOW = 38      # not one of mutmut's codes
+# The statuses a sample still has to run: never run, or stopped by mutmut's CPU limit.
+PENDING = ('not checked', 'timeout')
 
 
 def prepare(fresh: bool) -> None:
@@ -114,7 +117,7 @@ def complete_fraction(by_file: dict[str, dict[str, str]]) -> float:
     """The largest sample fraction whose every mutant has a result: a sample run goes in
     the order of the draws, so when it is stopped early, what it ran is this sample."""
     pending = [draw(k) for statuses in by_file.values() for k, s in statuses.items()
-               if s in ('not checked', 'timeout')]
+               if s in PENDING]
     return min(pending, default=1.0)
 
 
@@ -160,7 +163,7 @@ def sample_note(by_file: dict[str, dict[str, str]], fraction: float) -> str:
     """The sample's kill rate, a mutant too slow counted as killed (its tests did not pass),
     and the lower end of its 95 % interval."""
     done = Counter(s for statuses in by_file.values() for s in statuses.values()
-                   if s not in ('not checked', 'timeout'))
+                   if s not in PENDING)
     n = sum(done.values())
     caught = done['killed'] + done['too slow'] + done['segfault']
     return (f'\nSample {fraction:g}: {n} mutants run, {caught} killed (or too slow) '
@@ -255,8 +258,7 @@ def main(argv: list[str] | None = None) -> int:
                 return status
             # Timeouts are run again: mutmut's CPU limit may have stopped them in a fixture.
             names = sorted((k for statuses in sampled(results(), args.sample).values()
-                            for k, s in statuses.items() if s in ('not checked', 'timeout')),
-                           key=draw)
+                            for k, s in statuses.items() if s in PENDING), key=draw)
             run_by_hand(names, args.jobs)
     by_file = results()
     if args.sample is not None:
